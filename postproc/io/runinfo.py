@@ -1,0 +1,164 @@
+"""Run provenance: ``run.json`` beside every deposit and impact run.
+
+A deck writes ``params.txt`` (lines ``PARAM NAME VALUE [unit]`` and ``EFFECT text``, see
+``decks/lib/begin.lig``). :func:`write_run_json` turns it into ``run.json`` together with the
+LIGGGHTS version, the git revision and the scene, after LIGGGHTS has exited successfully.
+Because ``run.json`` is written last and atomically, its presence marks a complete run.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import re
+import subprocess
+import tempfile
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+_PARAM = re.compile(r"^PARAM\s+(\S+)\s+(.*?)\s+\[([^\]]*)\]\s*$")
+_VERSION = re.compile(r"LIGGGHTS \(Version ([^,)]+)")
+
+
+class RunInfoError(RuntimeError):
+    """A run folder lacks what provenance needs."""
+
+
+def _typed(text: str) -> Any:
+    """Return ``text`` as int or float when it is one, else the string."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_params(path: Path) -> tuple[dict[str, Any], dict[str, str], list[str]]:
+    """Read a deck's ``params.txt``.
+
+    Returns
+    -------
+    params : dict
+        Parameter name to value (int, float or str), the last definition winning.
+    units : dict
+        Parameter name to unit string.
+    effects : list of str
+        The ``EFFECT`` lines, in the order the deck included them.
+    """
+    params: dict[str, Any] = {}
+    units: dict[str, str] = {}
+    effects: list[str] = []
+    for line in path.read_text().splitlines():
+        match = _PARAM.match(line)
+        if match:
+            name, value, unit = match.groups()
+            params[name] = _typed(value)
+            units[name] = unit
+        elif line.startswith("EFFECT "):
+            effects.append(line[len("EFFECT "):].strip())
+    if not params:
+        raise RunInfoError(f"{path}: no 'PARAM' lines; was it written by a deck of decks/?")
+    return params, units, effects
+
+
+def liggghts_version(log_path: Path | None = None, binary: str = "liggghts") -> str:
+    """Version string of LIGGGHTS, e.g. ``LIGGGHTS-PUBLIC 3.8.0``.
+
+    Taken from the first lines of ``log_path`` when they carry it (a log started with
+    ``-log``), else from ``liggghts -h`` (the decks switch logs after the banner).
+    """
+    lines: list[str] = []
+    if log_path is not None and Path(log_path).is_file():
+        with open(log_path, errors="replace") as handle:
+            lines = [line for _, line in zip(range(20), handle)]
+    if not any(_VERSION.search(line) for line in lines):
+        try:
+            lines = subprocess.run([binary, "-h"], capture_output=True, text=True,
+                                   timeout=30).stdout.splitlines()[:5]
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            raise RunInfoError(f"cannot run '{binary} -h' to read the LIGGGHTS version: {exc}") from exc
+    for line in lines:
+        match = _VERSION.search(line)
+        if match:
+            return match.group(1).strip()
+    raise RunInfoError(f"no 'LIGGGHTS (Version ...)' line in {log_path} nor in '{binary} -h'")
+
+
+def git_revision(repo: Path | None = None) -> str:
+    """Current git revision of the project, with ``-dirty`` if the tree has changes."""
+    repo = repo or Path(__file__).resolve().parents[2]
+    try:
+        rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
+                             text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return rev + ("-dirty" if dirty else "")
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
+                   extra: dict[str, Any] | None = None) -> Path:
+    """Write ``run_dir/run.json`` from the deck's ``params.txt`` and ``log.liggghts``.
+
+    Parameters
+    ----------
+    run_dir : Path
+        Folder given to the deck as ``OUT``.
+    scene : dict, optional
+        The validated scene the run came from.
+    extra : dict, optional
+        More keys to record (e.g. wall time, command line).
+
+    Returns
+    -------
+    Path
+        The written ``run.json``.
+    """
+    run_dir = Path(run_dir)
+    params, units, effects = parse_params(run_dir / "params.txt")
+    info: dict[str, Any] = {
+        "phase": params.get("PHASE"),
+        "dt": params.get("dt"),
+        "liggghts_version": liggghts_version(run_dir / "log.liggghts"),
+        "git_revision": git_revision(),
+        "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "effects": effects,
+        "params": params,
+        "units": units,
+        "files": sorted(p.name for p in run_dir.iterdir() if p.is_file() and p.name != "run.json"),
+    }
+    if scene is not None:
+        info["scene"] = scene
+    if extra:
+        info.update(extra)
+    out = run_dir / "run.json"
+    atomic_write_text(out, json.dumps(info, indent=2, sort_keys=False) + "\n")
+    log.info("wrote %s", out)
+    return out
+
+
+def load_run(run_dir: Path) -> dict[str, Any]:
+    """Read ``run_dir/run.json``; a missing file means the run did not complete."""
+    path = Path(run_dir) / "run.json"
+    if not path.is_file():
+        raise RunInfoError(f"{path}: missing; the run did not finish (run.json is written last)")
+    return json.loads(path.read_text())
