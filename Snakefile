@@ -1,0 +1,18 @@
+# Granular impact workflow -- table of contents.
+#   snakemake --cores 2                          demo scene, end to end
+#   snakemake --cores 2 --config scenes=paper    the paper's 100 Rm x 50 Rm scene
+# Scenes: workflows/scenes/*.yaml; which to run and sweeps: workflows/config/default.yaml.
+# Data flow: scene -> deposit.lig -> impact.lig -> postproc analyse -> tables -> figures.
+
+configfile: "workflows/config/default.yaml"
+
+
+include: "workflows/rules/common.smk"
+include: "workflows/rules/simulate.smk"
+include: "workflows/rules/analyse.smk"
+
+
+rule all:
+    input:
+        final_targets(),
+    default_target: True

@@ -1,0 +1,329 @@
+"""Scenes: load, validate and translate a scene file into deck variables.
+
+A scene (``workflows/scenes/NAME.yaml``) holds every physical and numerical choice of one
+impact study. This module is used by the Snakemake workflow (``workflows/rules/common.smk``)
+and by ``postproc validate``, so that bad input gets the same one-line message from both,
+before LIGGGHTS starts. Messages name the file, the key, the value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+SCENE_DIR = REPO / "workflows" / "scenes"
+SCHEMA_DIR = REPO / "workflows" / "schemas"
+
+#: Largest accepted dt as a fraction of the Rayleigh time. Explicit DEM with Hertz contacts is
+#: commonly run at 0.1-0.3 t_R; beyond ~0.5 the fastest contact mode is no longer resolved.
+DT_FRACTION_MAX = 0.5
+#: Largest accepted dt as a fraction of the Hertz contact time (about 20 steps per contact).
+DT_HERTZ_FRACTION_MAX = 0.05
+#: The sample must be at least this many projectile diameters long and deep.
+MIN_SAMPLE_PROJECTILE_DIAMETERS = 4.0
+#: First prime of the seed sequence; seed index k maps to the k-th prime from here.
+SEED_PRIME_START = 15485863
+
+
+class _SceneLoader(yaml.SafeLoader):
+    """YAML 1.1 reads ``4e10`` as a string; scenes mean a number, as in YAML 1.2."""
+
+
+_SceneLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                |[-+]?\.(?:inf|Inf|INF)
+                |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def read_yaml(path: Path) -> Any:
+    """Parse a scene or config YAML file (numbers like ``4e10`` are floats)."""
+    return yaml.load(Path(path).read_text(), Loader=_SceneLoader)
+
+
+class SceneError(ValueError):
+    """Bad scene or config input, with a message for people (one line)."""
+
+
+@dataclass
+class Run:
+    """One impact run of the workflow.
+
+    Attributes
+    ----------
+    run_id : str
+        Path below ``results/``: ``SCENE`` or ``SCENE/sweep/KEY=VALUE,...``.
+    scene_name : str
+        Name of the scene file it comes from.
+    scene : dict
+        The scene with sweep values applied.
+    swept : dict
+        Dotted key -> value of the swept keys (empty for a base run).
+    """
+
+    run_id: str
+    scene_name: str
+    scene: dict[str, Any]
+    swept: dict[str, Any] = field(default_factory=dict)
+
+
+def _error(source: str, key: str, value: Any, allowed: str) -> SceneError:
+    return SceneError(f"{source}: {key} = {value!r}: {allowed}")
+
+
+def _schema(name: str) -> dict[str, Any]:
+    return json.loads((SCHEMA_DIR / f"{name}.schema.json").read_text())
+
+
+def _path_of(error: jsonschema.ValidationError) -> str:
+    return ".".join(str(p) for p in error.absolute_path) or "(top level)"
+
+
+def _schema_message(error: jsonschema.ValidationError) -> str:
+    """Say what is allowed, in words, for the common schema failures."""
+    schema = error.schema if isinstance(error.schema, dict) else {}
+    kind = error.validator
+    if kind == "additionalProperties":
+        allowed = sorted(schema.get("properties", {}))
+        return f"unknown key; allowed keys here: {', '.join(allowed)}"
+    if kind == "required":
+        return error.message
+    if kind in ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum"):
+        sign = {"minimum": ">=", "exclusiveMinimum": ">", "maximum": "<=", "exclusiveMaximum": "<"}[kind]
+        return f"must be {sign} {error.validator_value} ({schema.get('description', '')})".replace(" ()", "")
+    if kind == "type":
+        return f"must be of type {error.validator_value}"
+    if kind == "enum":
+        return f"must be one of {error.validator_value}"
+    return error.message
+
+
+def validate_against_schema(data: Any, schema_name: str, source: str) -> None:
+    """Validate ``data`` with ``workflows/schemas/<schema_name>.schema.json``.
+
+    Raises
+    ------
+    SceneError
+        On the first (deepest, then alphabetical) failure, naming ``source`` and the key.
+    """
+    validator = jsonschema.Draft202012Validator(_schema(schema_name))
+    errors = sorted(validator.iter_errors(data), key=lambda e: (-len(e.absolute_path), _path_of(e)))
+    if not errors:
+        return
+    err = errors[0]
+    if err.validator == "additionalProperties":
+        extra = sorted(set(err.instance) - set(err.schema.get("properties", {})))
+        key = ".".join([*map(str, err.absolute_path), extra[0]]) if extra else _path_of(err)
+        value = err.instance.get(extra[0]) if extra else err.instance
+        raise _error(source, key, value, _schema_message(err))
+    if err.validator == "required":
+        raise SceneError(f"{source}: {_path_of(err)}: {err.message}")
+    raise _error(source, _path_of(err), err.instance, _schema_message(err))
+
+
+def _finite_numbers(data: Any, source: str, prefix: str = "") -> None:
+    if isinstance(data, dict):
+        for key, value in data.items():
+            _finite_numbers(value, source, f"{prefix}{key}.")
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise _error(source, prefix.rstrip("."), data, "must be a finite number")
+
+
+def check_semantics(scene: dict[str, Any], source: str) -> None:
+    """Checks a schema cannot express: relations between keys and numerical limits."""
+    _finite_numbers(scene, source)
+    sample, impact, num = scene["sample"], scene["impact"], scene["numerics"]
+    effects, dep = scene["effects"], scene["deposition"]
+    diameters = 2 * impact["projectile_radius_rm"]
+    for key in ("length_rm", "depth_rm"):
+        if sample[key] < MIN_SAMPLE_PROJECTILE_DIAMETERS * diameters:
+            raise _error(source, f"sample.{key}", sample[key],
+                         f"must be at least {MIN_SAMPLE_PROJECTILE_DIAMETERS:g} projectile diameters "
+                         f"({MIN_SAMPLE_PROJECTILE_DIAMETERS * diameters:g} Rm)")
+    if abs(impact["x_offset_rm"]) > sample["length_rm"] / 2 - diameters:
+        raise _error(source, "impact.x_offset_rm", impact["x_offset_rm"],
+                     f"must keep the impact one projectile diameter inside the walls "
+                     f"(|offset| <= {sample['length_rm'] / 2 - diameters:g} Rm)")
+    if num["dt_fraction"] > DT_FRACTION_MAX:
+        raise _error(source, "numerics.dt_fraction", num["dt_fraction"],
+                     f"must be <= {DT_FRACTION_MAX} of the Rayleigh time (stability limit of this scheme)")
+    if num["dt_hertz_fraction"] > DT_HERTZ_FRACTION_MAX:
+        raise _error(source, "numerics.dt_hertz_fraction", num["dt_hertz_fraction"],
+                     f"must be <= {DT_HERTZ_FRACTION_MAX} of the Hertz time (about 20 steps per contact)")
+    if dep["t_min"] > dep["t_max"]:
+        raise _error(source, "deposition.t_min", dep["t_min"], f"must be <= deposition.t_max = {dep['t_max']}")
+    if num["checkpoint_dt"] > num["t_end"] * 10:
+        raise _error(source, "numerics.checkpoint_dt", num["checkpoint_dt"],
+                     f"must be at most 10 x numerics.t_end = {num['t_end'] * 10:g} s")
+    if effects["damping"] and effects["restitution"] >= 1.0:
+        raise _error(source, "effects.restitution", effects["restitution"],
+                     "must be < 1 when effects.damping is true (1 means no damping)")
+    if not effects["damping"] and effects["restitution"] != 1.0:
+        raise _error(source, "effects.restitution", effects["restitution"],
+                     "must be 1.0 when effects.damping is false (set damping: true to use it)")
+    if not effects["friction"] and effects["friction_deg"] != 0:
+        raise _error(source, "effects.friction_deg", effects["friction_deg"],
+                     "must be 0 when effects.friction is false")
+
+
+def load_scene(path: Path) -> dict[str, Any]:
+    """Read and validate one scene file; raise :class:`SceneError` on bad input."""
+    path = Path(path)
+    source = _display(path)
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in SCENE_DIR.glob("*.yaml")))
+        raise SceneError(f"{source}: no such scene file; known scenes: {known}")
+    try:
+        scene = read_yaml(path)
+    except yaml.YAMLError as exc:
+        raise SceneError(f"{source}: not valid YAML: {str(exc).splitlines()[0]}") from None
+    validate_against_schema(scene, "scene", source)
+    check_semantics(scene, source)
+    return scene
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(REPO))
+    except ValueError:
+        return str(path)
+
+
+def scene_names(config: dict[str, Any]) -> list[str]:
+    """Scene names from ``config['scenes']`` (a list, one name, or 'a,b')."""
+    scenes = config["scenes"]
+    if isinstance(scenes, str):
+        scenes = [s.strip() for s in scenes.split(",") if s.strip()]
+    return list(scenes)
+
+
+def set_dotted(scene: dict[str, Any], dotted: str, value: Any, source: str) -> None:
+    """Set ``scene['a']['b'] = value`` for ``dotted = 'a.b'``; the key must exist."""
+    node = scene
+    parts = dotted.split(".")
+    for part in parts[:-1]:
+        if not isinstance(node, dict) or part not in node:
+            raise _error(source, dotted, value, "sweep key must name an existing scene key")
+        node = node[part]
+    if not isinstance(node, dict) or parts[-1] not in node:
+        raise _error(source, dotted, value, "sweep key must name an existing scene key")
+    node[parts[-1]] = value
+
+
+def _format_value(value: Any) -> str:
+    """Numbers as LIGGGHTS formulas read them: no '+' in exponents (it would be an operator)."""
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, float):
+        return f"{value:.12g}".replace("e+", "e")
+    return str(value)
+
+
+def expand_runs(config: dict[str, Any], config_source: str = "config",
+                scene_dir: Path = SCENE_DIR) -> list[Run]:
+    """Validate the config and every scene it names; return the runs it asks for.
+
+    A scene without sweeps gives one run (``run_id`` = scene name). A sweep gives one run per
+    combination of values, ``run_id`` = ``SCENE/sweep/key=value,...`` (last dotted part as key).
+    """
+    validate_against_schema(config, "config", config_source)
+    sweeps = config.get("sweeps") or {}
+    names = scene_names(config)
+    for name in sweeps:
+        if name not in names:
+            raise _error(config_source, f"sweeps.{name}", sweeps[name], f"scene not listed in scenes {names}")
+    runs: list[Run] = []
+    for name in names:
+        base = load_scene(scene_dir / f"{name}.yaml")
+        sweep = sweeps.get(name) or {}
+        if not sweep:
+            runs.append(Run(name, name, base))
+            continue
+        keys = list(sweep)
+        for values in itertools.product(*(sweep[k] for k in keys)):
+            scene = copy.deepcopy(base)
+            source = f"{config_source}: sweeps.{name}"
+            for key, value in zip(keys, values):
+                set_dotted(scene, key, value, source)
+            label = ",".join(f"{k.split('.')[-1]}={_format_value(v)}" for k, v in zip(keys, values))
+            validate_against_schema(scene, "scene", f"{source} ({label})")
+            check_semantics(scene, f"{source} ({label})")
+            runs.append(Run(f"{name}/sweep/{label}", name, scene, dict(zip(keys, values))))
+    return runs
+
+
+def seed_prime(index: int) -> int:
+    """The ``index``-th prime (1-based) from :data:`SEED_PRIME_START`: distinct primes > 10000."""
+    if index < 1:
+        raise ValueError(f"seed index must be >= 1, got {index}")
+    count, candidate = 0, SEED_PRIME_START
+    while True:
+        if _is_prime(candidate):
+            count += 1
+            if count == index:
+                return candidate
+        candidate += 1
+
+
+def _is_prime(n: int) -> bool:
+    if n < 2 or n % 2 == 0:
+        return n == 2
+    return all(n % d for d in range(3, math.isqrt(n) + 1, 2))
+
+
+def _flag(value: bool) -> int:
+    return 1 if value else 0
+
+
+def deposit_vars(scene: dict[str, Any]) -> dict[str, Any]:
+    """Variables of ``decks/deposit.lig`` for this scene."""
+    s, m, d = scene["sample"], scene["sample"]["material"], scene["deposition"]
+    return {
+        "RM": s["rm"], "MASS_RATIO": s["mass_ratio"], "L_RM": s["length_rm"], "D_RM": s["depth_rm"],
+        "SEED": seed_prime(s["seed"]), "RHO": m["density"], "G": m["shear_modulus"], "NU": m["poisson_ratio"],
+        "FRICTION_DEP_DEG": d["friction_deg"], "E_DEP": d["restitution"], "FILL": d["fill"],
+        "KE_STOP": d["ke_stop"], "T_MIN": d["t_min"], "T_MAX": d["t_max"],
+    }
+
+
+def impact_vars(scene: dict[str, Any]) -> dict[str, Any]:
+    """Variables of ``decks/impact.lig`` for this scene (outputs follow the analyses)."""
+    s, m, i = scene["sample"], scene["sample"]["material"], scene["impact"]
+    e, n = scene["effects"], scene["numerics"]
+    return {
+        "RM": s["rm"], "L_RM": s["length_rm"], "D_RM": s["depth_rm"],
+        "RHO": m["density"], "G": m["shear_modulus"], "NU": m["poisson_ratio"],
+        "RP_RM": i["projectile_radius_rm"], "V": i["speed"], "ANGLE": i["angle_deg"], "SPIN": i["spin"],
+        "X_OFFSET_RM": i["x_offset_rm"],
+        "GRAVITY": _flag(e["gravity"]), "FRICTION": _flag(e["friction"]), "FRICTION_DEG": e["friction_deg"],
+        "DAMPING": _flag(e["damping"]), "E_IMPACT": e["restitution"],
+        "WALL_BOTTOM": _flag(e["walls"]["bottom"]), "WALL_SIDES": _flag(e["walls"]["sides"]),
+        "DT_FRAC": n["dt_fraction"], "DT_HERTZ_FRAC": n["dt_hertz_fraction"], "DUMP_EVERY": n["dump_every"],
+        "T_END": n["t_end"], "CKPT_DT": n["checkpoint_dt"],
+        "DUMP_PARTICLES": 1, "DUMP_CONTACTS": 1,
+    }
+
+
+def var_args(variables: dict[str, Any]) -> str:
+    """``-var NAME value`` arguments for the LIGGGHTS command line."""
+    return " ".join(f"-var {k} {_format_value(v)}" for k, v in variables.items())
+
+
+def deposit_key(scene: dict[str, Any]) -> str:
+    """Short hash of everything the deposition depends on: equal keys share a deposit."""
+    text = json.dumps(deposit_vars(scene), sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:10]

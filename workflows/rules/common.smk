@@ -1,0 +1,66 @@
+# common.smk -- load and validate config and scenes before any rule runs; helpers that turn a
+# scene into deck -var arguments; final targets. The logic lives in postproc/scene.py (tested).
+import os
+import re
+import sys
+from pathlib import Path
+
+sys.path.insert(0, workflow.basedir)
+# rules call `postproc` and `snakemake` of the interpreter that runs this workflow (.venv)
+os.environ["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"
+
+from postproc.scene import SceneError, deposit_key, deposit_vars, expand_runs, impact_vars, load_scene, var_args, SCENE_DIR
+
+
+def _load_runs(cfg):
+    """Runs by id and deposits by id; a bad config or scene stops here with one line."""
+    try:
+        runs = {run.run_id: run for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)")}
+    except SceneError as exc:
+        sys.stderr.write(f"Error in the workflow input: {exc}\n")
+        sys.exit(1)
+    deposits, deposit_of = {}, {}
+    for run in runs.values():
+        base = load_scene(SCENE_DIR / f"{run.scene_name}.yaml")
+        shared = deposit_key(run.scene) == deposit_key(base)
+        dep_id = run.scene_name if shared else run.run_id
+        deposits[dep_id] = base if shared else run.scene
+        deposit_of[run.run_id] = dep_id
+    return runs, deposits, deposit_of
+
+
+RUNS, DEPOSITS, DEPOSIT_OF = _load_runs(config)
+RANKS = int(config.get("ranks", 1))
+RUN_PATTERN = "|".join(sorted(map(re.escape, RUNS), key=len, reverse=True)) if RUNS else "$^"
+DEP_PATTERN = "|".join(sorted(map(re.escape, DEPOSITS), key=len, reverse=True)) if DEPOSITS else "$^"
+
+
+wildcard_constraints:
+    run=RUN_PATTERN,
+    dep=DEP_PATTERN,
+
+
+def liggghts_command(wildcards, threads):
+    """stdbuf keeps LIGGGHTS's error text when MPI aborts; mpirun only for more than one rank."""
+    mpi = f"mpirun --allow-run-as-root -np {threads} " if int(threads) > 1 else ""
+    return f"stdbuf -o0 -e0 {mpi}liggghts"
+
+
+def deposit_args(wildcards):
+    return var_args(deposit_vars(DEPOSITS[wildcards.dep]))
+
+
+def impact_args(wildcards):
+    return var_args(impact_vars(RUNS[wildcards.run].scene))
+
+
+def deposit_restart(wildcards):
+    return f"results/{DEPOSIT_OF[wildcards.run]}/deposit/deposit.restart"
+
+
+
+def final_targets():
+    targets = []
+    for run_id in RUNS:
+        targets += [f"results/{run_id}/tables/summary.json", f"results/{run_id}/figures"]
+    return targets

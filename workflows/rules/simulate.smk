@@ -1,0 +1,36 @@
+# simulate.smk -- LIGGGHTS phases. Each rule is the hand command of decks/README.md with the
+# scene's -var arguments; run.json is written last (postproc provenance), so its presence
+# marks a complete run and a failed run leaves nothing a later rule takes for complete.
+
+
+rule deposit:
+    output:
+        restart="results/{dep}/deposit/deposit.restart",
+        run="results/{dep}/deposit/run.json",
+    log:
+        "results/{dep}/deposit/liggghts.log",
+    params:
+        out="results/{dep}/deposit",
+        vars=deposit_args,
+        liggghts=liggghts_command,
+    shell:
+        "{params.liggghts} -echo none -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
+        " && postproc provenance {params.out} --scene-name {wildcards.dep} >> {log} 2>&1"
+
+
+rule impact:
+    input:
+        restart=deposit_restart,
+    output:
+        run="results/{run}/impact/run.json",
+    log:
+        "results/{run}/impact/liggghts.log",
+    params:
+        out="results/{run}/impact",
+        vars=impact_args,
+        liggghts=liggghts_command,
+    threads: RANKS
+    shell:
+        "rm -f {params.out}/*.dump {params.out}/projectile.txt"
+        " && {params.liggghts} -echo none -in decks/impact.lig -var OUT {params.out} -var DEPOSIT {input.restart} {params.vars} > {log} 2>&1"
+        " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
