@@ -12,8 +12,8 @@ rule analyse:
     log:
         "results/{run}/tables/analyse.log",
     params:
-        run_dir="results/{run}/impact",
-        out="results/{run}/tables",
+        run_dir=input_dir,
+        out=output_dir,
     shell:
         "postproc analyse {params.run_dir} --out {params.out} > {log} 2>&1"
 
@@ -27,6 +27,6 @@ rule figures:
     log:
         "results/{run}/figures.log",
     params:
-        tables="results/{run}/tables",
+        tables=input_dir,
     shell:
         "postproc figures {params.tables} --out {output} > {log} 2>&1"

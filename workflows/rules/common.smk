@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, workflow.basedir)
-# rules call `postproc` and `snakemake` of the interpreter that runs this workflow (.venv)
-os.environ["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"
+# rules call the `postproc` of the interpreter that runs this workflow (.venv)
+shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
 from postproc.scene import SceneError, deposit_key, deposit_vars, expand_runs, impact_vars, load_scene, var_args, SCENE_DIR
 
@@ -44,6 +44,16 @@ def liggghts_command(wildcards, threads):
     """stdbuf keeps LIGGGHTS's error text when MPI aborts; mpirun only for more than one rank."""
     mpi = f"mpirun --allow-run-as-root -np {threads} " if int(threads) > 1 else ""
     return f"stdbuf -o0 -e0 {mpi}liggghts"
+
+
+def input_dir(wildcards, input):
+    """Folder of the rule's first input (a run folder)."""
+    return str(Path(input[0]).parent)
+
+
+def output_dir(wildcards, output):
+    """Folder of the rule's first output."""
+    return str(Path(output[0]).parent)
 
 
 def deposit_args(wildcards):

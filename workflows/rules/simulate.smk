@@ -10,7 +10,7 @@ rule deposit:
     log:
         "results/{dep}/deposit/liggghts.log",
     params:
-        out="results/{dep}/deposit",
+        out=output_dir,
         vars=deposit_args,
         liggghts=liggghts_command,
     shell:
@@ -26,7 +26,7 @@ rule impact:
     log:
         "results/{run}/impact/liggghts.log",
     params:
-        out="results/{run}/impact",
+        out=output_dir,
         vars=impact_args,
         liggghts=liggghts_command,
     threads: RANKS

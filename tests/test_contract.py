@@ -1,0 +1,70 @@
+"""The dump column contract: the deck lines and real dump headers follow postproc/io/contract.py."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from conftest import REPO
+from postproc.io import contract
+
+
+def _dump_line_columns(deck: Path, dump_id: str) -> list[str]:
+    text = deck.read_text().replace("&\n", " ")
+    line = next(l for l in text.splitlines() if l.strip().startswith(f"dump ") and dump_id in l)
+    tokens = line.split()
+    # dump ID group style N file columns...
+    return tokens[tokens.index(dump_id) + 5:] if tokens[1] == dump_id else []
+
+
+def test_particle_dump_line_follows_the_contract() -> None:
+    cols = _dump_line_columns(REPO / "decks/effects/output_particles.lig", "dump_particles")
+    assert cols == contract.headers(contract.PARTICLE_COLUMNS)
+
+
+def test_contact_dump_line_follows_the_contract() -> None:
+    cols = _dump_line_columns(REPO / "decks/effects/output_contacts.lig", "dump_contacts")
+    assert cols == contract.headers(contract.CONTACT_COLUMNS)
+
+
+def test_projectile_print_follows_the_contract() -> None:
+    text = (REPO / "decks/effects/output_projectile.lig").read_text()
+    title = re.search(r'title "# ([^"]+)"', text).group(1).split()
+    assert title == contract.headers(contract.PROJECTILE_COLUMNS)
+
+
+@pytest.mark.liggghts
+def test_real_dump_headers_follow_the_contract(small_impact: Path) -> None:
+    def header(path: Path, item: str) -> list[str]:
+        with open(path) as handle:
+            for line in handle:
+                if line.startswith(item):
+                    return line.split()[2:]
+        raise AssertionError(f"{path}: no {item} line")
+
+    assert header(small_impact / "particles.dump", "ITEM: ATOMS") == contract.headers(contract.PARTICLE_COLUMNS)
+    assert header(small_impact / "contacts.dump", "ITEM: ENTRIES") == contract.headers(contract.CONTACT_COLUMNS)
+    first = (small_impact / "projectile.txt").read_text().splitlines()[0]
+    assert first.lstrip("# ").split() == contract.headers(contract.PROJECTILE_COLUMNS)
+
+
+def test_every_deck_parameter_is_printed_and_documented() -> None:
+    readme = (REPO / "decks/README.md").read_text()
+    for path in sorted((REPO / "decks/params").glob("*.lig")):
+        text = path.read_text()
+        names = re.findall(r"^variable\s+([A-Z][A-Z0-9_]*)\s+index\s+\S+\s+#\s*\[[^\]]*\]", text, re.M)
+        assert names, path
+        for name in names:
+            assert f'print "PARAM {name} ${{{name}}}' in text, f"{path.name}: {name} is not printed"
+            assert f"`{name}`" in readme, f"decks/README.md does not document {name}"
+
+
+def test_deck_readme_tables_are_generated_from_the_params() -> None:
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "scripts/gen_deck_docs.py", "--check"], cwd=REPO,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -1,0 +1,124 @@
+"""Real LIGGGHTS runs of the decks: the sample, the trimming, the projectile, zero damping."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO, first_frame, last_frame, run_deck
+from postproc.io.runinfo import parse_params
+
+pytestmark = pytest.mark.liggghts
+
+RM, MASS_RATIO, RHO = 0.3, 10.0, 2650.0
+SIZE_RATIO = MASS_RATIO ** (1 / 3)
+RMIN = 2 * RM / (1 + SIZE_RATIO)
+RMAX = RMIN * SIZE_RATIO
+
+
+def _columns(path: Path) -> dict[str, np.ndarray]:
+    names, values = last_frame(path)
+    return {name: values[:, i] for i, name in enumerate(names)}
+
+
+def test_deposit_radii_span_the_requested_mass_ratio(small_deposit: Path) -> None:
+    p = _columns(small_deposit / "deposit.dump")
+    r, m = p["radius"], p["mass"]
+    assert RMIN == pytest.approx(0.1902, abs=1e-4) and RMAX == pytest.approx(0.4098, abs=1e-4)
+    assert r.min() >= RMIN * (1 - 1e-6) and r.max() <= RMAX * (1 + 1e-6)
+    # ~250 uniform draws: the extremes lie within a few (rmax - rmin)/N of the bounds
+    assert m.max() / m.min() == pytest.approx(MASS_RATIO, rel=0.08)
+    assert r.mean() == pytest.approx(RM, rel=0.03)
+    # 10 significant digits: rounding of r (x3 in r^3) and of m stays below 4 * 5e-10
+    np.testing.assert_allclose(m, 4 / 3 * math.pi * r**3 * RHO, rtol=2e-9)
+
+
+def test_deposit_is_a_dense_quasi_2d_packing(small_deposit: Path) -> None:
+    p = _columns(small_deposit / "deposit.dump")
+    assert np.all(p["z"] == 0.0) and np.all(p["vz"] == 0.0)
+    # In-plane packing fraction of the bulk, away from the floor and the free surface.
+    # Frictionless polydisperse disks settle close to random close packing (~0.82-0.85);
+    # a perfect hexagonal crystal would reach pi/(2 sqrt 3) = 0.907, loose packings < 0.80.
+    top = np.sort(p["y"] + p["radius"])[-10:].mean()
+    lo, hi = 2 * RMAX, top - 3 * RMAX
+    length = 40 * RM
+    band = (p["y"] > lo) & (p["y"] < hi)
+    phi = np.sum(math.pi * p["radius"][band] ** 2) / (length * (hi - lo))
+    assert 0.80 < phi < 0.907
+    params, _, _ = parse_params(small_deposit / "params.txt")
+    assert params["settled"] == "yes"
+
+
+def test_trimmed_sample_lies_inside_the_walls_at_z0(small_impact: Path) -> None:
+    params, _, effects = parse_params(small_impact / "params.txt")
+    p = _columns(small_impact / "final.dump")
+    grains = p["type"] == 1
+    r, x, y = p["radius"][grains], p["x"][grains], p["y"][grains]
+    # grains may touch a wall: allow the largest elastic overlap, a tiny fraction of a radius
+    tol = 1e-3 * RM
+    assert np.all(x - r >= params["wall_xlo"] - tol) and np.all(x + r <= params["wall_xhi"] + tol)
+    assert np.all(y - r >= params["wall_ylo"] - tol)
+    assert params["wall_xhi"] - params["wall_xlo"] == pytest.approx(40 * RM, rel=1e-9)
+    for key in ("z", "vz", "omegax", "omegay"):
+        assert np.all(p[key] == 0.0), key
+    assert any(e.startswith("wall:") for e in effects) and any(e.startswith("gravity") for e in effects)
+
+
+def test_trim_keeps_no_particle_above_the_depth(small_impact: Path) -> None:
+    names, values = first_frame(small_impact / "particles.dump")
+    p = {n: values[:, i] for i, n in enumerate(names)}
+    grains = p["type"] == 1
+    assert np.all(p["y"][grains] + p["radius"][grains] <= 20 * RM + 1e-9)
+
+
+def test_projectile_starts_just_above_the_surface_with_the_requested_velocity(small_impact: Path) -> None:
+    names, values = first_frame(small_impact / "particles.dump")
+    p = {n: values[:, i] for i, n in enumerate(names)}
+    proj = np.flatnonzero(p["type"] == 2)
+    assert proj.size == 1
+    k = proj[0]
+    assert p["radius"][k] == pytest.approx(RM, rel=1e-9)
+    assert p["vx"][k] == 0.0 and p["vy"][k] == pytest.approx(-20.0, rel=1e-12)
+    assert p["omegaz"][k] == 0.0
+    grains = p["type"] == 1
+    dx, dy = p["x"][grains] - p["x"][k], p["y"][k] - p["y"][grains]
+    reach = p["radius"][grains] + p["radius"][k]
+    assert np.all(np.hypot(dx, dy) > reach), "the projectile starts overlapping a grain"
+    # falling straight down, it first touches the grain whose drop is smallest:
+    # GAP_RM = 0.01 Rm, to the 10 printed digits of the positions
+    under = np.abs(dx) < reach
+    drop = dy[under] - np.sqrt(reach[under] ** 2 - dx[under] ** 2)
+    assert drop.min() == pytest.approx(0.01 * RM, abs=1e-8)
+    params, _, _ = parse_params(small_impact / "params.txt")
+    assert p["x"][k] == pytest.approx(params["x_impact"], abs=1e-9)
+    assert p["x"][k] == pytest.approx(0.5 * (params["wall_xlo"] + params["wall_xhi"]), abs=1e-9)
+
+
+@pytest.mark.parametrize("dt_frac", [0.1])
+def test_head_on_collision_rebounds_without_damping(tmp_path: Path, dt_frac: float) -> None:
+    run_deck("tests/decks/two_spheres.lig", tmp_path, V=20, DT_FRAC=dt_frac)
+    names, values = last_frame(tmp_path / "particles.dump")
+    vx = values[:, names.index("vx")]
+    # |v_out| / |v_in| = 1 within 1e-4: the impact deck's law has no damping (e = 1 and no
+    # tangential damping); a restitution of even 0.99 would fail by a factor of 100.
+    assert np.abs(vx) / 10.0 == pytest.approx([1.0, 1.0], abs=1e-4)
+    assert vx[0] < 0 < vx[1]
+
+
+def test_deck_refuses_a_missing_restart_with_liggghts_error_text(tmp_path: Path) -> None:
+    proc = run_deck("decks/impact.lig", tmp_path, check=False, DEPOSIT=tmp_path / "nope.restart")
+    assert proc.returncode != 0
+    assert re.search(r"ERROR( on proc \d+)?: Cannot open restart file .*nope.restart", proc.stdout), proc.stdout[-500:]
+    assert not (tmp_path / "particles.dump").exists()
+
+
+def test_impact_deck_records_its_parameters_first(small_impact: Path) -> None:
+    text = (small_impact / "params.txt").read_text().splitlines()
+    assert text[0] == "PARAM PHASE impact [-]"
+    params, units, _ = parse_params(small_impact / "params.txt")
+    assert params["V"] == 20 and units["V"] == "m/s"
+    assert params["dt"] == pytest.approx(min(0.1 * params["t_rayleigh"], 0.05 * params["t_hertz"]), rel=1e-12)
