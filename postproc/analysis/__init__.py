@@ -1,0 +1,1 @@
+"""Per-frame analyses fed by one :class:`~postproc.analysis.base.Runner` pass."""

@@ -1,0 +1,104 @@
+"""Contact events between consecutive dump frames (Bourrier et al. 2010, Fig. 6).
+
+Grain-grain contacts (delta > 0) are keyed by their unordered pair key. Between frames k-1
+and k:
+
+* opening: key present at k-1, absent at k; counted in its crown at k-1 (contact point);
+* creation: absent at k-1, present at k; counted in its crown at k;
+* weak_to_strong / strong_to_weak: present at both, strong/weak class changed; crown at k.
+
+Counts are cumulative (``*_cum``), zero up to the frame before the first impact frame (the
+first frame with a projectile contact or a projectile velocity change, see
+:mod:`postproc.geometry`): the transition *into* the first impact frame is the
+first one counted, since the impact happens inside it; transitions before it (the deposit at
+rest) are ignored. Without any projectile contact, counting starts at the first frame.
+Events depend on the dump interval (a contact that opens and closes between two frames is not
+seen), which is why the paper tracks cumulative counts.
+
+Implementation: sorted int64 keys, :func:`numpy.intersect1d` / :func:`numpy.isin` and
+:func:`numpy.bincount`; no Python loop over contacts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from postproc.analysis.base import AnalysisBase, RunContext
+from postproc.geometry import crown_sum
+from postproc.state import FrameState
+
+EVENT_NAMES = ("openings", "creations", "weak_to_strong", "strong_to_weak")
+
+
+def count_events(prev_keys: np.ndarray, prev_strong: np.ndarray, prev_crown: np.ndarray,
+                 keys: np.ndarray, strong: np.ndarray, crown: np.ndarray, n_crowns: int
+                 ) -> dict[str, np.ndarray]:
+    """Events between two frames, per crown.
+
+    Parameters
+    ----------
+    prev_keys, keys : numpy.ndarray
+        Sorted unique int64 pair keys at k-1 and k, shapes ``(a,)`` and ``(b,)``.
+    prev_strong, strong : numpy.ndarray
+        Bool strong flags aligned with the keys.
+    prev_crown, crown : numpy.ndarray
+        int64 crowns of the contact points aligned with the keys.
+    n_crowns : int
+
+    Returns
+    -------
+    dict
+        ``openings``, ``creations``, ``weak_to_strong``, ``strong_to_weak``: arrays of shape
+        ``(n_crowns,)`` (float64 counts), plus ``*_total`` floats for the whole sample.
+    """
+    _, ia, ib = np.intersect1d(prev_keys, keys, assume_unique=True, return_indices=True)
+    kept_prev = np.zeros(prev_keys.size, bool)
+    kept_prev[ia] = True
+    kept_now = np.zeros(keys.size, bool)
+    kept_now[ib] = True
+    w2s = ~prev_strong[ia] & strong[ib]
+    s2w = prev_strong[ia] & ~strong[ib]
+    out = {
+        "openings": crown_sum(prev_crown[~kept_prev], None, n_crowns),
+        "creations": crown_sum(crown[~kept_now], None, n_crowns),
+        "weak_to_strong": crown_sum(crown[ib][w2s], None, n_crowns),
+        "strong_to_weak": crown_sum(crown[ib][s2w], None, n_crowns),
+    }
+    totals = {
+        "openings_total": float((~kept_prev).sum()),
+        "creations_total": float((~kept_now).sum()),
+        "weak_to_strong_total": float(w2s.sum()),
+        "strong_to_weak_total": float(s2w.sum()),
+    }
+    out.update(totals)
+    return out
+
+
+class Events(AnalysisBase):
+    """Cumulative openings, creations and strong/weak transfers."""
+
+    name = "events"
+
+    def _prepare(self, context: RunContext) -> None:
+        self._start = context.impact_step
+        self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        n = context.crowns.n
+        self._cum = {k: np.zeros(n) for k in EVENT_NAMES}
+        self._tot = {k: 0.0 for k in EVENT_NAMES}
+
+    def _single_frame(self, s: FrameState):
+        keys = s.gg_keys
+        if keys.size > 1 and np.any(np.diff(keys) == 0):
+            raise ValueError(f"step {s.step}: a grain pair is listed twice in the contact dump")
+        strong = s.gg_sorted(s.is_strong)
+        crown = s.gg_sorted(s.contact_crown)
+        counting = self._start is None or s.step >= self._start
+        if self._prev is not None and counting:
+            ev = count_events(*self._prev, keys, strong, crown, s.crowns.n)
+            for k in EVENT_NAMES:
+                self._cum[k] = self._cum[k] + ev[k]
+                self._tot[k] += ev[k + "_total"]
+        self._prev = (keys, strong, crown)
+        crowns = {f"{k}_cum": self._cum[k].copy() for k in EVENT_NAMES}
+        sample = {f"{k}_cum": self._tot[k] for k in EVENT_NAMES}
+        return crowns, sample

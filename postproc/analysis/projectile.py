@@ -1,0 +1,91 @@
+"""Projectile trajectory, kinetic energy and contact force.
+
+From the dumps (one row per particle-dump frame): centre ``x, y`` (m), ``vx, vy`` (m/s),
+``omega`` (rad/s), ``ek`` = 1/2 m v^2 + 1/5 m r^2 w^2 (J), ``n_contacts`` (projectile-grain
+contacts with delta > 0 plus wall contacts), ``fx, fy`` = total *contact* force on the
+projectile (grains + walls, N; gravity excluded), ``y_low`` = y - r (lowest point, m).
+
+A run without particle dump (projectile-only outputs) gets the same table from projectile.txt:
+fx, fy there include gravity, so m g is added back to fy when GRAVITY == 1 to keep the
+contact-force meaning; n_contacts is then unknown (-1).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+from postproc.analysis.base import AnalysisBase, Results
+from postproc.material import kinetic_energy
+from postproc.state import FrameState
+
+PROJECTILE_TABLE_COLUMNS = ("step", "time", "x", "y", "vx", "vy", "omega", "ek", "n_contacts",
+                            "fx", "fy", "y_low")
+
+
+class Projectile(AnalysisBase):
+    """Projectile table from the dumps."""
+
+    name = "projectile"
+
+    def _prepare(self, context) -> None:
+        self._rows: list[tuple] = []
+
+    def _single_frame(self, s: FrameState):
+        p = s.p
+        rows = np.flatnonzero(p.is_projectile)
+        if rows.size != 1:
+            raise ValueError(f"step {s.step}: expected one projectile (type 2), found {rows.size}")
+        r = int(rows[0])
+        pid = p.id[r]
+        c = s.c
+        as1 = c.id1 == pid
+        as2 = c.id2 == pid
+        fx = float(c.fx[as1].sum() - c.fx[as2].sum() + p.fwall_x[r])
+        fy = float(c.fy[as1].sum() - c.fy[as2].sum() + p.fwall_y[r])
+        n_wall = int((s.wall.row == r).sum())
+        tr, rot = kinetic_energy(p.mass[r], p.radius[r], p.vx[r], p.vy[r], p.omegaz[r])
+        self._rows.append((s.step, p.x[r], p.y[r], p.vx[r], p.vy[r], p.omegaz[r],
+                           float(tr + rot), int(as1.sum() + as2.sum()) + n_wall, fx, fy,
+                           p.y[r] - p.radius[r]))
+        return {}, {}
+
+    def _conclude(self, results: Results) -> None:
+        cols = [c for c in PROJECTILE_TABLE_COLUMNS if c != "time"]
+        df = pd.DataFrame(self._rows, columns=cols)
+        df.insert(1, "time", df["step"].to_numpy(float) * self.context.dt)
+        df["step"] = df["step"].astype(np.int64)
+        df["n_contacts"] = df["n_contacts"].astype(np.int64)
+        results.tables["projectile"] = df
+
+
+def projectile_table_from_log(log_df: pd.DataFrame, params: Mapping[str, Any], dt: float
+                              ) -> pd.DataFrame:
+    """Projectile table from projectile.txt alone (no particle dump).
+
+    Parameters
+    ----------
+    log_df : pandas.DataFrame
+        projectile.txt columns (PROJECTILE_COLUMNS names).
+    params : mapping
+        run.json params (RHO, RM, RP_RM, GRAVITY, G_ACC).
+    dt : float
+        Time step, s.
+    """
+    r = float(params.get("RP_RM", 1.0)) * float(params["RM"])
+    m = float(params["RHO"]) * 4.0 / 3.0 * np.pi * r ** 3
+    g = float(params.get("G_ACC", 9.81)) if int(params.get("GRAVITY", 0)) == 1 else 0.0
+    vx, vy, om = (log_df[k].to_numpy(float) for k in ("vx", "vy", "omega"))
+    tr, rot = kinetic_energy(m, r, vx, vy, om)
+    df = pd.DataFrame({
+        "step": log_df["step"].to_numpy(np.int64),
+        "time": log_df["step"].to_numpy(float) * dt,
+        "x": log_df["x"].to_numpy(float), "y": log_df["y"].to_numpy(float),
+        "vx": vx, "vy": vy, "omega": om, "ek": tr + rot,
+        "n_contacts": np.full(len(log_df), -1, dtype=np.int64),
+        "fx": log_df["fx"].to_numpy(float), "fy": log_df["fy"].to_numpy(float) + m * g,
+    })
+    df["y_low"] = df["y"] - r
+    return df

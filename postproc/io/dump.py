@@ -1,0 +1,247 @@
+"""Offset-indexed streaming reader of LIGGGHTS text dumps (``dump custom`` and ``dump local``).
+
+A dump is a sequence of frames::
+
+    ITEM: TIMESTEP
+    <step>
+    ITEM: NUMBER OF ATOMS        (or NUMBER OF ENTRIES for dump local)
+    <n>
+    ITEM: BOX BOUNDS ...
+    <3 lines>
+    ITEM: ATOMS <columns>        (or ITEM: ENTRIES <columns>)
+    <n data lines>
+
+:class:`DumpReader` finds the byte offset of every ``ITEM: TIMESTEP`` once, scanning the file in
+large binary chunks with :meth:`bytes.find` (no per-line Python loop), then parses one frame at a
+time from its byte range with pandas' C parser (measured fastest of ``numpy.fromstring``,
+``bytes.split`` + ``numpy.array`` and ``pandas.read_csv``; all three give bit-identical float64).
+Only one frame is ever held in memory. Columns are checked against the contract
+(:mod:`postproc.io.contract`) on every frame.
+
+Truncation: a last frame with fewer data rows than its count, or cut inside its header, raises
+:class:`DumpError` naming the file and the last complete step, unless ``allow_truncated=True``
+(then only the complete frames are read).
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+import pandas as pd
+
+from postproc.io.contract import Column
+
+log = logging.getLogger(__name__)
+
+_MARK = b"ITEM: TIMESTEP"
+_CHUNK = 1 << 24  # bytes read per index scan (16 MiB)
+_HEADER_PEEK = 4096  # bytes read to parse a frame header
+
+
+class DumpError(ValueError):
+    """A dump file does not follow the expected layout (columns, counts, truncation)."""
+
+
+@dataclass(frozen=True)
+class RawFrame:
+    """One parsed frame.
+
+    Attributes
+    ----------
+    step : int
+        Time step of the frame.
+    data : numpy.ndarray
+        Shape ``(n_rows, n_columns)``, float64, columns in contract order. Integer columns
+        are exact (values below 2**53).
+    """
+
+    step: int
+    data: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Header:
+    step: int
+    count: int
+    columns: tuple[str, ...]
+    data_start: int  # absolute byte offset of the first data line
+
+
+def find_markers(path: Path, chunk: int = _CHUNK) -> np.ndarray:
+    """Byte offsets of every ``ITEM: TIMESTEP`` line in ``path``.
+
+    Parameters
+    ----------
+    path : Path
+        Dump file.
+    chunk : int
+        Bytes read at a time.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n_frames,)``, int64, increasing.
+    """
+    offsets: list[int] = []
+    keep = len(_MARK)  # bytes carried over: a marker cut by a chunk edge, plus its preceding byte
+    with open(path, "rb") as handle:
+        base = 0  # absolute offset of the next block
+        tail = b""
+        while True:
+            block = handle.read(chunk)
+            if not block:
+                break
+            buf = tail + block
+            start = base - len(tail)
+            pos = buf.find(_MARK)
+            while pos != -1:
+                if start + pos == 0 or (pos > 0 and buf[pos - 1] == 0x0A):
+                    offsets.append(start + pos)
+                pos = buf.find(_MARK, pos + 1)
+            tail = buf[-keep:]
+            base += len(block)
+    # a marker fully inside the overlap could be found twice: deduplicate
+    return np.unique(np.asarray(offsets, dtype=np.int64))
+
+
+def _parse_header(path: Path, blob: bytes, offset: int) -> _Header | None:
+    """Parse a frame header from ``blob`` (bytes starting at ``offset``); None if cut short."""
+    lines = blob.split(b"\n", 9)
+    if len(lines) < 10:
+        return None
+    if not lines[2].startswith(b"ITEM: NUMBER OF") or not lines[8].startswith(b"ITEM: "):
+        raise DumpError(f"{path}: malformed frame header at byte {offset}")
+    try:
+        step = int(lines[1])
+        count = int(lines[3])
+    except ValueError as exc:
+        raise DumpError(f"{path}: malformed frame header at byte {offset}: {exc}") from None
+    words = lines[8].decode(errors="replace").split()
+    # "ITEM: ATOMS a b c" or "ITEM: ENTRIES a b c"
+    columns = tuple(words[2:])
+    data_start = offset + sum(len(line) + 1 for line in lines[:9])
+    return _Header(step, count, columns, data_start)
+
+
+class DumpReader:
+    """Streaming reader of one LIGGGHTS dump file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Dump file (``dump custom`` or ``dump local``).
+    columns : tuple of Column
+        Expected columns (contract order), e.g. ``PARTICLE_COLUMNS``.
+    allow_truncated : bool
+        If True, an incomplete last frame is skipped with a warning instead of raising.
+
+    Attributes
+    ----------
+    steps : numpy.ndarray
+        Shape ``(n_frames,)``, int64, step of every complete frame.
+    """
+
+    def __init__(self, path: str | os.PathLike, columns: tuple[Column, ...],
+                 allow_truncated: bool = False) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"{self.path}: no such dump file")
+        self.columns = columns
+        self.headers = tuple(c.header for c in columns)
+        self.allow_truncated = allow_truncated
+        self._int_cols = [i for i, c in enumerate(columns) if c.dtype == "int64"]
+        self._build_index()
+
+    # ---------------------------------------------------------------- index
+    def _build_index(self) -> None:
+        size = self.path.stat().st_size
+        markers = find_markers(self.path)
+        ends = np.append(markers[1:], size).astype(np.int64)
+        headers: list[_Header] = []
+        with open(self.path, "rb") as handle:
+            for k, (start, end) in enumerate(zip(markers, ends)):
+                handle.seek(int(start))
+                blob = handle.read(min(_HEADER_PEEK, int(end - start)))
+                header = _parse_header(self.path, blob, int(start))
+                if header is None:
+                    if k == len(markers) - 1:
+                        self._truncated(headers, f"frame at byte {start} is cut inside its header")
+                        break
+                    raise DumpError(f"{self.path}: malformed frame header at byte {start}")
+                headers.append(header)
+            if headers and len(headers) == len(markers):
+                last = headers[-1]
+                handle.seek(last.data_start)
+                n_lines = handle.read(int(ends[-1] - last.data_start)).count(b"\n")
+                if n_lines < last.count:
+                    headers.pop()
+                    self._truncated(headers, f"frame at step {last.step} has {n_lines} of "
+                                             f"{last.count} rows")
+        self._headers = headers
+        self._ends = ends[: len(headers)]
+        self.steps = np.asarray([h.step for h in headers], dtype=np.int64)
+        if np.any(np.diff(self.steps) <= 0):
+            raise DumpError(f"{self.path}: steps are not increasing")
+
+    def _truncated(self, complete: list[_Header], what: str) -> None:
+        last = complete[-1].step if complete else None
+        msg = (f"{self.path}: truncated dump: {what}; last complete step: "
+               f"{last if last is not None else 'none'}")
+        if not self.allow_truncated:
+            raise DumpError(msg + " (use allow_truncated / --allow-truncated to read complete "
+                                  "frames only)")
+        log.warning("%s; reading complete frames only", msg)
+
+    # ---------------------------------------------------------------- frames
+    def __len__(self) -> int:
+        return len(self._headers)
+
+    def read(self, k: int) -> RawFrame:
+        """Parse frame ``k`` (0-based).
+
+        Returns
+        -------
+        RawFrame
+            ``data`` of shape ``(count, n_columns)``, float64.
+        """
+        header = self._headers[k]
+        if header.columns != self.headers:
+            raise DumpError(f"{self.path}: step {header.step}: columns {list(header.columns)} "
+                            f"do not match the contract {list(self.headers)}")
+        ncol = len(self.headers)
+        if header.count == 0:
+            return RawFrame(header.step, np.empty((0, ncol), dtype=np.float64))
+        with open(self.path, "rb") as handle:
+            handle.seek(header.data_start)
+            buf = handle.read(int(self._ends[k] - header.data_start))
+        data = self._parse(buf, ncol)
+        if data.shape[0] != header.count or np.isnan(data).any():
+            raise DumpError(f"{self.path}: step {header.step}: expected {header.count} rows of "
+                            f"{ncol} values, got {data.shape[0]} rows"
+                            + (" with missing values" if np.isnan(data).any() else ""))
+        return RawFrame(header.step, data)
+
+    @staticmethod
+    def _parse(buf: bytes, ncol: int) -> np.ndarray:
+        """Parse whitespace-separated rows; trailing spaces (dump custom) are ignored."""
+        frame = pd.read_csv(io.BytesIO(buf), sep=" ", header=None, engine="c",
+                            usecols=range(ncol), dtype=np.float64, skip_blank_lines=True)
+        return frame.to_numpy(dtype=np.float64, copy=False)
+
+    def __iter__(self) -> Iterator[RawFrame]:
+        for k in range(len(self)):
+            yield self.read(k)
+
+    def column(self, data: np.ndarray, name: str) -> np.ndarray:
+        """Column ``name`` (post-processor name) of a frame's data, int64 if the contract says so."""
+        for i, c in enumerate(self.columns):
+            if c.name == name:
+                values = data[:, i]
+                return values.astype(np.int64) if c.dtype == "int64" else values
+        raise KeyError(name)

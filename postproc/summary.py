@@ -1,0 +1,146 @@
+"""Headline numbers of a run, computed from the tables only (summary.json).
+
+* ``crowns[k]``: ``h`` (inner distance, m), ``ke_peak_time`` (s) and ``ke_peak`` (J): time and
+  value of the largest crown kinetic energy; ``openings_stop_time`` (s): the earliest dump time
+  after which the crown's cumulative openings grow by less than 1 % of their final value
+  (None without openings).
+* ``front``: a least-squares line ``t_peak = t0 + d / c`` through (crown mid-distance
+  (k + 1/2) w, KE-peak time) of the crowns that hold grains; ``speed`` c (m/s), ``t0`` (s),
+  ``crowns_used``; ``t_crossed`` = latest KE-peak time (s), when the front has crossed the
+  sample (used for the "short" figures).
+* ``projectile``: ``penetration`` (m): max depth of its lowest point below the impact point;
+  ``v_in`` (m/s): velocity at the last frame before the first impact frame (the release
+  velocity if none); ``v_out``: velocity at the first later frame where it has no contact and
+  moves up (vy > 0), None if it never leaves; ``restitution_normal`` = -vy_out / vy_in;
+  ``restitution_energy`` = ek_out / ek_in.
+* ``energy``: ``max_excess`` = max (e_total - e_input) / e_input (<= 0 physically when
+  friction is the only dissipation: positive values are integration error);
+  ``closure_error`` = max |e_total - e_input| / e_input, an independent check available only
+  for frictionless runs (FRICTION == 0, DAMPING == 0) where w_friction must vanish; otherwise
+  None (w_friction is defined as the residual, so e_total + w_friction = e_input holds by
+  construction and checks nothing); ``ke_check`` = max |ek_material + ek_projectile -
+  ke_liggghts| / ke_liggghts over the steps where projectile.txt has a line.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any, Mapping
+
+import numpy as np
+import pandas as pd
+
+from postproc.geometry import ImpactPoint
+
+log = logging.getLogger(__name__)
+
+OPENINGS_STOP_FRACTION = 0.01
+
+
+def openings_stop_time(time: np.ndarray, cum: np.ndarray,
+                       fraction: float = OPENINGS_STOP_FRACTION) -> float | None:
+    """Earliest time after which ``cum`` grows by less than ``fraction`` of its final value.
+
+    Parameters
+    ----------
+    time, cum : numpy.ndarray
+        Shape ``(n,)``: times (s) and a non-decreasing cumulative count.
+    """
+    if cum.size == 0 or cum[-1] <= 0:
+        return None
+    remaining = cum[-1] - cum
+    ok = np.flatnonzero(remaining < fraction * cum[-1])
+    return float(time[ok[0]])
+
+
+def front_fit(mid: np.ndarray, t_peak: np.ndarray) -> dict[str, Any]:
+    """Fit ``t = t0 + d / c``; returns speed c (m/s) and t0 (s) (None with < 2 points)."""
+    if mid.size < 2 or np.ptp(mid) == 0:
+        return {"speed": None, "t0": None}
+    slope, t0 = np.polyfit(mid, t_peak, 1)
+    return {"speed": float(1.0 / slope) if slope > 0 else None, "t0": float(t0),
+            "slope": float(slope)}
+
+
+def _crowns_summary(cdf: pd.DataFrame) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    out = []
+    mids, peaks, used = [], [], []
+    for k, g in cdf.groupby("crown", sort=True):
+        g = g.sort_values("step")
+        row: dict[str, Any] = {"crown": int(k), "h": float(g["r_inner"].iloc[0])}
+        if "ek" in g:
+            i = int(np.argmax(g["ek"].to_numpy()))
+            row["ke_peak_time"] = float(g["time"].iloc[i])
+            row["ke_peak"] = float(g["ek"].iloc[i])
+            has_grains = "n_particles" not in g or g["n_particles"].max() > 0
+            if has_grains and row["ke_peak"] > 0:
+                mids.append(0.5 * (g["r_inner"].iloc[0] + g["r_outer"].iloc[0]))
+                peaks.append(row["ke_peak_time"])
+                used.append(int(k))
+        if "openings_cum" in g:
+            row["openings_final"] = int(g["openings_cum"].iloc[-1])
+            row["openings_stop_time"] = openings_stop_time(g["time"].to_numpy(),
+                                                           g["openings_cum"].to_numpy(float))
+        out.append(row)
+    front = front_fit(np.asarray(mids), np.asarray(peaks))
+    front["crowns_used"] = used
+    front["t_crossed"] = float(max(peaks)) if peaks else None
+    return out, front
+
+
+def _projectile_summary(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int | None
+                        ) -> dict[str, Any]:
+    out: dict[str, Any] = {"penetration": float(np.max(impact.y - pdf["y_low"].to_numpy()))}
+    steps = pdf["step"].to_numpy()
+    before = np.flatnonzero(steps < impact_step) if impact_step is not None else np.array([0])
+    i_in = int(before[-1]) if before.size else 0
+    vx_in, vy_in = float(pdf["vx"].iloc[i_in]), float(pdf["vy"].iloc[i_in])
+    out["v_in"] = [vx_in, vy_in]
+    ek_in = float(pdf["ek"].iloc[i_in])
+    if (pdf["n_contacts"] >= 0).all():
+        free = pdf["n_contacts"].to_numpy() == 0
+    else:  # projectile.txt only: no contact force
+        free = np.hypot(pdf["fx"], pdf["fy"]).to_numpy() <= 1e-9 * max(1.0, abs(ek_in))
+    start = impact_step if impact_step is not None else steps[0]
+    cand = np.flatnonzero(free & (pdf["vy"].to_numpy() > 0) & (steps > start))
+    if cand.size:
+        j = int(cand[0])
+        out["v_out"] = [float(pdf["vx"].iloc[j]), float(pdf["vy"].iloc[j])]
+        out["rebound_time"] = float(pdf["time"].iloc[j])
+        out["restitution_normal"] = -out["v_out"][1] / vy_in if vy_in != 0 else None
+        out["restitution_energy"] = float(pdf["ek"].iloc[j]) / ek_in if ek_in > 0 else None
+    else:
+        out.update({"v_out": None, "rebound_time": None, "restitution_normal": None,
+                    "restitution_energy": None})
+    return out
+
+
+def _energy_summary(sdf: pd.DataFrame, params: Mapping[str, Any]) -> dict[str, Any]:
+    e_in = sdf["e_input"].to_numpy()
+    rel = (sdf["e_total"].to_numpy() - e_in) / e_in
+    out: dict[str, Any] = {"e_input": float(e_in[0]),
+                           "e_projectile_release": float(sdf["e_projectile_release"].iloc[0]),
+                           "max_excess": float(rel.max()),
+                           "w_friction_final": float(sdf["w_friction"].iloc[-1])}
+    frictionless = int(params.get("FRICTION", 1)) == 0 and int(params.get("DAMPING", 0)) == 0
+    out["closure_error"] = float(np.abs(rel).max()) if frictionless else None
+    ek = (sdf["ek_material"] + sdf["ek_projectile"]).to_numpy()
+    ref = sdf["ke_liggghts"].to_numpy()
+    ok = np.isfinite(ref) & (ref > 0)
+    out["ke_check"] = float(np.max(np.abs(ek[ok] - ref[ok]) / ref[ok])) if ok.any() else None
+    return out
+
+
+def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFrame | None,
+              params: Mapping[str, Any], impact: ImpactPoint, impact_step: int | None
+              ) -> dict[str, Any]:
+    """Summary dictionary (see module docstring); any table may be None."""
+    out: dict[str, Any] = {"impact": {"x": impact.x, "y": impact.y, "step": impact_step,
+                                      "source": impact.source}}
+    if cdf is not None:
+        out["crowns"], out["front"] = _crowns_summary(cdf)
+    if pdf is not None and len(pdf):
+        out["projectile"] = _projectile_summary(pdf, impact, impact_step)
+    if sdf is not None and "e_total" in sdf:
+        out["energy"] = _energy_summary(sdf, params)
+    return out
