@@ -5,6 +5,8 @@ Commands
 provenance RUN_DIR      write RUN_DIR/run.json after a successful LIGGGHTS run
 analyse RUN_DIR         one pass over the dumps -> crowns/sample/projectile tables + summary.json
 figures TABLES_DIR      the paper's figures from the tables
+checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
+validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 """
 
 from __future__ import annotations
@@ -14,15 +16,15 @@ import logging
 import sys
 from pathlib import Path
 
-import yaml
-
 from postproc.io.runinfo import RunInfoError, write_run_json
 
 log = logging.getLogger("postproc")
 
 
 def _cmd_provenance(args: argparse.Namespace) -> int:
-    scene = yaml.safe_load(Path(args.scene).read_text()) if args.scene else None
+    from postproc.scene import read_yaml
+
+    scene = read_yaml(Path(args.scene)) if args.scene else None
     extra = {"scene_name": args.scene_name} if args.scene_name else None
     write_run_json(Path(args.run_dir), scene=scene, extra=extra)
     return 0
@@ -53,6 +55,27 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_checkpoint(args: argparse.Namespace) -> int:
+    from postproc.io.checkpoint import prepare_run_dir
+
+    deck_args = prepare_run_dir(Path(args.run_dir), Path(args.fallback), args.key)
+    print(" ".join(deck_args))
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from postproc.scene import SCENE_DIR, expand_runs, load_scene, read_yaml
+
+    for name in args.scenes:
+        path = Path(name) if name.endswith((".yaml", ".yml")) else SCENE_DIR / f"{name}.yaml"
+        load_scene(path)
+        log.info("%s: valid", path)
+    if args.config:
+        runs = expand_runs(read_yaml(Path(args.config)), args.config)
+        log.info("%s: valid, %d run(s): %s", args.config, len(runs), ", ".join(r.run_id for r in runs))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every sub-command."""
     parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0])
@@ -80,6 +103,18 @@ def build_parser() -> argparse.ArgumentParser:
     fig.add_argument("tables_dir", help="folder written by `postproc analyse`")
     fig.add_argument("--out", required=True, help="figures folder")
     fig.set_defaults(func=_cmd_figures)
+
+    ckp = sub.add_parser("checkpoint", help="prepare an impact folder (resume or fresh start); "
+                                             "prints the deck's -var arguments")
+    ckp.add_argument("run_dir", help="the impact deck's OUT folder")
+    ckp.add_argument("--fallback", required=True, help="deposit restart for a fresh start")
+    ckp.add_argument("--key", default="", help="the other deck arguments; a resume needs the same")
+    ckp.set_defaults(func=_cmd_checkpoint)
+
+    val = sub.add_parser("validate", help="validate scene files and a workflow config")
+    val.add_argument("scenes", nargs="*", help="scene names or YAML files")
+    val.add_argument("--config", help="workflow config YAML (scenes, sweeps)")
+    val.set_defaults(func=_cmd_validate)
     return parser
 
 

@@ -31,6 +31,9 @@ rule impact:
         liggghts=liggghts_command,
     threads: RANKS
     shell:
-        "rm -f {params.out}/*.dump {params.out}/projectile.txt"
-        " && {params.liggghts} -echo none -in decks/impact.lig -var OUT {params.out} -var DEPOSIT {input.restart} {params.vars} > {log} 2>&1"
+        # postproc checkpoint resumes a killed run from its latest complete checkpoint
+        # (or clears the folder for a fresh start) and prints the matching -var arguments
+        "{params.liggghts} -echo none -in decks/impact.lig -var OUT {params.out}"
+        " $(postproc checkpoint {params.out} --fallback {input.restart} --key '{params.vars}')"
+        " {params.vars} > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
