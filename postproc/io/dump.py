@@ -13,9 +13,17 @@ A dump is a sequence of frames::
 
 :class:`DumpReader` finds the byte offset of every ``ITEM: TIMESTEP`` once, scanning the file in
 large binary chunks with :meth:`bytes.find` (no per-line Python loop), then parses one frame at a
-time from its byte range with pandas' C parser (measured fastest of ``numpy.fromstring``,
-``bytes.split`` + ``numpy.array`` and ``pandas.read_csv``; all three give bit-identical float64).
-Only one frame is ever held in memory. Columns are checked against the contract
+time from its byte range. Two interchangeable parsers give bit-identical float64 tables:
+
+* ``"fast"``: the compiled :mod:`postproc.io._fastparse` (C, built by ``pip install -e .``),
+  one pass over the bytes, no per-frame Python objects besides the output array; about 10x
+  the throughput of pandas on the dumps (``python -m postproc.bench``);
+* ``"pandas"``: ``pandas.read_csv`` (C engine) per frame, the fallback when the extension is not
+  built, also selectable with the environment variable ``POSTPROC_PARSER=pandas``.
+
+``parser="auto"`` (default) picks ``"fast"`` when available. The file stays open while the
+reader lives and frames are read into a reused byte buffer. Only one frame is ever held in
+memory. Columns are checked against the contract
 (:mod:`postproc.io.contract`) on every frame.
 
 Truncation: a last frame with fewer data rows than its count, or cut inside its header, raises
@@ -28,6 +36,7 @@ from __future__ import annotations
 import io
 import logging
 import os
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
@@ -38,6 +47,33 @@ import pandas as pd
 from postproc.io.contract import Column
 
 log = logging.getLogger(__name__)
+
+try:  # the compiled parser is optional: without it the pandas path is used
+    from postproc.io import _fastparse
+except ImportError:  # pragma: no cover - depends on the build
+    _fastparse = None
+
+PARSERS = ("auto", "fast", "pandas")
+
+
+def fast_parser_available() -> bool:
+    """True when the compiled parser :mod:`postproc.io._fastparse` is built."""
+    return _fastparse is not None
+
+
+def _resolve_parser(parser: str) -> str:
+    if parser not in PARSERS:
+        raise ValueError(f"unknown parser {parser!r}; choose from {list(PARSERS)}")
+    if parser == "auto":
+        parser = os.environ.get("POSTPROC_PARSER", "auto") or "auto"
+        if parser not in PARSERS:
+            raise ValueError(f"POSTPROC_PARSER={parser!r}; choose from {list(PARSERS)}")
+    if parser == "auto":
+        return "fast" if _fastparse is not None else "pandas"
+    if parser == "fast" and _fastparse is None:
+        raise ValueError("the compiled parser postproc.io._fastparse is not built "
+                         "(run `pip install -e .`); use parser='pandas'")
+    return parser
 
 _MARK = b"ITEM: TIMESTEP"
 _CHUNK = 1 << 24  # bytes read per index scan (16 MiB)
@@ -140,6 +176,9 @@ class DumpReader:
         Expected columns (contract order), e.g. ``PARTICLE_COLUMNS``.
     allow_truncated : bool
         If True, an incomplete last frame is skipped with a warning instead of raising.
+    parser : str
+        ``"auto"`` (compiled parser if built, else pandas; ``POSTPROC_PARSER`` overrides),
+        ``"fast"`` or ``"pandas"``. Both give bit-identical frames.
 
     Attributes
     ----------
@@ -148,10 +187,14 @@ class DumpReader:
     """
 
     def __init__(self, path: str | os.PathLike, columns: tuple[Column, ...],
-                 allow_truncated: bool = False) -> None:
+                 allow_truncated: bool = False, parser: str = "auto") -> None:
         self.path = Path(path)
         if not self.path.is_file():
             raise FileNotFoundError(f"{self.path}: no such dump file")
+        self.parser = _resolve_parser(parser)
+        self._handle = None  # opened on first read, kept open (one seek + readinto per frame)
+        self._buf = bytearray()
+        self._lock = threading.Lock()
         self.columns = columns
         self.headers = tuple(c.header for c in columns)
         self.allow_truncated = allow_truncated
@@ -217,19 +260,52 @@ class DumpReader:
         ncol = len(self.headers)
         if header.count == 0:
             return RawFrame(header.step, np.empty((0, ncol), dtype=np.float64))
-        with open(self.path, "rb") as handle:
-            handle.seek(header.data_start)
-            buf = handle.read(int(self._ends[k] - header.data_start))
-        data = self._parse(buf, ncol)
-        if data.shape[0] != header.count or np.isnan(data).any():
+        size = int(self._ends[k] - header.data_start)
+        with self._lock:
+            if self._handle is None:
+                self._handle = open(self.path, "rb", buffering=0)
+            if len(self._buf) < size:
+                self._buf = bytearray(max(size, 2 * len(self._buf)))
+            view = memoryview(self._buf)[:size]
+            self._handle.seek(header.data_start)
+            got = self._handle.readinto(view)
+            if self.parser == "fast":
+                data, n_nan = self._parse_fast(view[:got], ncol, header)
+            else:
+                data = self._parse(bytes(view[:got]), ncol)
+                n_nan = int(np.isnan(data).sum())
+        if data.shape[0] != header.count or n_nan:
             raise DumpError(f"{self.path}: step {header.step}: expected {header.count} rows of "
                             f"{ncol} values, got {data.shape[0]} rows"
-                            + (" with missing values" if np.isnan(data).any() else ""))
+                            + (" with missing values" if n_nan else ""))
         return RawFrame(header.step, data)
+
+    def _parse_fast(self, buf: memoryview, ncol: int, header: _Header) -> tuple[np.ndarray, int]:
+        """Compiled parser: rows into a fresh (count, ncol) array."""
+        out = np.empty((header.count, ncol), dtype=np.float64)
+        try:
+            n_rows, n_nan = _fastparse.parse_into(buf, out, ncol)
+        except ValueError as exc:
+            raise DumpError(f"{self.path}: step {header.step}: expected {header.count} rows of "
+                            f"{ncol} values: {exc}") from None
+        return out[:n_rows], n_nan
+
+    def close(self) -> None:
+        """Close the file (reopened by the next read)."""
+        with self._lock:
+            if self._handle is not None:
+                self._handle.close()
+                self._handle = None
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # pragma: no cover - interpreter shutdown
+            pass
 
     @staticmethod
     def _parse(buf: bytes, ncol: int) -> np.ndarray:
-        """Parse whitespace-separated rows; trailing spaces (dump custom) are ignored."""
+        """pandas parser: whitespace-separated rows; trailing spaces (dump custom) are ignored."""
         frame = pd.read_csv(io.BytesIO(buf), sep=" ", header=None, engine="c",
                             usecols=range(ncol), dtype=np.float64, skip_blank_lines=True)
         return frame.to_numpy(dtype=np.float64, copy=False)

@@ -1,0 +1,155 @@
+/* Compiled parser of the data lines of one LIGGGHTS text dump frame (postproc/io/dump.py).
+ *
+ * parse_into(buf, out, ncol) -> (n_rows, n_bad)
+ *   buf  : bytes-like, the frame's data lines ("v v v ... \n" rows, blank lines skipped)
+ *   out  : writable C-contiguous float64 buffer of capacity rows * ncol (a numpy array)
+ *   ncol : values kept per row (the first ncol fields; later fields are ignored, as
+ *          pandas.read_csv(usecols=range(ncol)) does)
+ * Returns the number of rows written and the number of NaN values produced. Raises
+ * ValueError naming the row for a short row, an unparsable field, or more rows than out holds.
+ *
+ * Numbers: a decimal mantissa of at most 15 significant digits with |exponent| <= 22 is converted
+ * exactly (Clinger's fast path: one correctly rounded multiplication or division by an exact
+ * power of ten); anything else (longer mantissas, larger exponents, nan/inf) goes through the C
+ * library's strtod, which is correctly rounded. Both give the correctly rounded double, which is
+ * also what pandas' and numpy's parsers give for the dumps' at most 10 significant digits
+ * (tests/test_perf_paths.py compares the two paths bit for bit).
+ *
+ * Only the Python buffer protocol is used (no numpy headers): the module builds with the
+ * project's own `pip install -e .` without extra build requirements.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const double POW10[23] = {
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11,
+    1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+static inline int is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+
+/* Parse one field in [p, end) (no whitespace or newline inside). Returns 0 on success. */
+static int parse_field(const char *p, const char *end, double *out) {
+    const char *s = p;
+    int neg = 0;
+    if (s < end && (*s == '-' || *s == '+')) { neg = (*s == '-'); s++; }
+    uint64_t mant = 0;
+    int ndig = 0;      /* significant digits accumulated (leading zeros skipped) */
+    int exp10 = 0;     /* decimal exponent correction */
+    int any = 0;       /* at least one digit seen */
+    int overflow = 0;
+    while (s < end && (unsigned)(*s - '0') < 10u) {
+        any = 1;
+        if (mant == 0 && *s == '0') { s++; continue; }
+        if (ndig < 19) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; }
+        else { overflow = 1; exp10++; }
+        s++;
+    }
+    if (s < end && *s == '.') {
+        s++;
+        while (s < end && (unsigned)(*s - '0') < 10u) {
+            any = 1;
+            if (mant == 0 && *s == '0') { exp10--; s++; continue; }
+            if (ndig < 19) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; exp10--; }
+            else overflow = 1;
+            s++;
+        }
+    }
+    if (!any) goto slow;
+    if (s < end && (*s == 'e' || *s == 'E')) {
+        s++;
+        int eneg = 0, e = 0, edig = 0;
+        if (s < end && (*s == '-' || *s == '+')) { eneg = (*s == '-'); s++; }
+        while (s < end && (unsigned)(*s - '0') < 10u) {
+            if (e < 100000) e = e * 10 + (*s - '0');
+            edig++;
+            s++;
+        }
+        if (!edig) goto slow;
+        exp10 += eneg ? -e : e;
+    }
+    if (s != end) goto slow;
+    if (mant == 0) { *out = neg ? -0.0 : 0.0; return 0; }
+    if (!overflow && ndig <= 15 && exp10 >= -22 && exp10 <= 22) {
+        double v = (double)mant;  /* exact: mant < 10^15 < 2^53 */
+        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
+        *out = neg ? -v : v;
+        return 0;
+    }
+slow: {
+        char tmp[128];
+        size_t n = (size_t)(end - p);
+        if (n == 0 || n >= sizeof tmp) return -1;
+        memcpy(tmp, p, n);
+        tmp[n] = '\0';
+        char *stop;
+        double v = strtod(tmp, &stop);
+        if (stop != tmp + n) return -1;
+        *out = v;
+        return 0;
+    }
+}
+
+static PyObject *parse_into(PyObject *self, PyObject *args) {
+    Py_buffer in, out;
+    Py_ssize_t ncol;
+    if (!PyArg_ParseTuple(args, "y*w*n", &in, &out, &ncol)) return NULL;
+    PyObject *result = NULL;
+    if (ncol <= 0 || out.len % (Py_ssize_t)(ncol * sizeof(double)) != 0) {
+        PyErr_SetString(PyExc_ValueError, "output buffer is not rows * ncol float64");
+        goto done;
+    }
+    Py_ssize_t cap = out.len / (Py_ssize_t)(ncol * sizeof(double));
+    double *dst = (double *)out.buf;
+    const char *p = (const char *)in.buf;
+    const char *end = p + in.len;
+    Py_ssize_t row = 0, nbad = 0;
+    int err = 0;  /* 1 short row, 2 bad field, 3 too many rows */
+    Py_BEGIN_ALLOW_THREADS
+    while (p < end) {
+        const char *eol = memchr(p, '\n', (size_t)(end - p));
+        if (!eol) eol = end;
+        const char *q = p;
+        while (q < eol && is_space(*q)) q++;
+        if (q == eol) { p = eol + 1; continue; }  /* blank line */
+        if (row >= cap) { err = 3; break; }
+        double *r = dst + row * ncol;
+        Py_ssize_t c = 0;
+        while (c < ncol) {
+            while (q < eol && is_space(*q)) q++;
+            if (q == eol) break;
+            const char *f = q;
+            while (q < eol && !is_space(*q)) q++;
+            if (parse_field(f, q, r + c) != 0) { err = 2; break; }
+            if (r[c] != r[c]) nbad++;
+            c++;
+        }
+        if (err) break;
+        if (c < ncol) { err = 1; break; }
+        row++;
+        p = eol + 1;
+    }
+    Py_END_ALLOW_THREADS
+    if (err == 1) PyErr_Format(PyExc_ValueError, "data row %zd has fewer than %zd values", row + 1, ncol);
+    else if (err == 2) PyErr_Format(PyExc_ValueError, "data row %zd has an unparsable value", row + 1);
+    else if (err == 3) PyErr_Format(PyExc_ValueError, "more than %zd data rows", cap);
+    else result = Py_BuildValue("nn", row, nbad);
+done:
+    PyBuffer_Release(&in);
+    PyBuffer_Release(&out);
+    return result;
+}
+
+static PyMethodDef methods[] = {
+    {"parse_into", parse_into, METH_VARARGS,
+     "parse_into(buf, out, ncol) -> (n_rows, n_nan): parse whitespace-separated rows into a "
+     "C-contiguous float64 buffer."},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fastparse",
+                                    "Compiled parser of LIGGGHTS text dump rows.", -1, methods};
+
+PyMODINIT_FUNC PyInit__fastparse(void) { return PyModule_Create(&module); }
