@@ -178,6 +178,22 @@ def check_semantics(scene: dict[str, Any], source: str) -> None:
     if not effects["friction"] and effects["friction_deg"] != 0:
         raise _error(source, "effects.friction_deg", effects["friction_deg"],
                      "must be 0 when effects.friction is false")
+    if not effects["rolling"] and effects["rolling_coefficient"] != 0:
+        raise _error(source, "effects.rolling_coefficient", effects["rolling_coefficient"],
+                     "must be 0 when effects.rolling is false")
+    if effects["rolling"] and effects["rolling_coefficient"] <= 0:
+        raise _error(source, "effects.rolling_coefficient", effects["rolling_coefficient"],
+                     "must be > 0 when effects.rolling is true")
+    if effects["rolling"] and "energies" in scene["analyses"]:
+        raise _error(source, "analyses", scene["analyses"],
+                     "'energies' needs effects.rolling false: the energy budget has no term for "
+                     "the elastic rolling spring of epsd2")
+    if "events" in scene["analyses"] and "networks" not in scene["analyses"]:
+        raise _error(source, "analyses", scene["analyses"],
+                     "'events' needs 'networks': strong/weak transfers use the force networks")
+    if num["end_on_rebound"] and "projectile" not in scene["analyses"]:
+        raise _error(source, "numerics.end_on_rebound", num["end_on_rebound"],
+                     "needs the 'projectile' analysis: the run would end before anything it reports")
 
 
 def load_scene(path: Path) -> dict[str, Any]:
@@ -312,10 +328,43 @@ def impact_vars(scene: dict[str, Any]) -> dict[str, Any]:
         "GRAVITY": _flag(e["gravity"]), "FRICTION": _flag(e["friction"]), "FRICTION_DEG": e["friction_deg"],
         "DAMPING": _flag(e["damping"]), "E_IMPACT": e["restitution"],
         "WALL_BOTTOM": _flag(e["walls"]["bottom"]), "WALL_SIDES": _flag(e["walls"]["sides"]),
+        "ROLLING": _flag(e["rolling"]), "ROLLING_MU": e["rolling_coefficient"],
         "DT_FRAC": n["dt_fraction"], "DT_HERTZ_FRAC": n["dt_hertz_fraction"], "DUMP_EVERY": n["dump_every"],
         "T_END": n["t_end"], "CKPT_DT": n["checkpoint_dt"],
-        "DUMP_PARTICLES": 1, "DUMP_CONTACTS": 1,
+        "KE_END": n["ke_end"], "END_ON_REBOUND": _flag(n["end_on_rebound"]),
+        **output_switches(scene["analyses"]),
     }
+
+
+#: Which dumps each analysis reads. The projectile analysis alone needs only projectile.txt,
+#: which the impact deck always writes (a few bytes per output step).
+ANALYSIS_NEEDS: dict[str, frozenset[str]] = {
+    "projectile": frozenset(),
+    "energies": frozenset({"particles", "contacts"}),
+    "coordination": frozenset({"particles", "contacts"}),
+    "networks": frozenset({"particles", "contacts"}),
+    "events": frozenset({"particles", "contacts"}),
+    "vtk": frozenset({"particles", "contacts"}),
+}
+
+#: Analyses computed by ``postproc analyse`` (vtk is its own command).
+TABLE_ANALYSES = ("energies", "coordination", "networks", "events", "projectile")
+
+
+def output_switches(analyses: list[str]) -> dict[str, int]:
+    """Deck output switches: a dump is written only if a requested analysis reads it."""
+    needs = set().union(*(ANALYSIS_NEEDS[a] for a in analyses))
+    return {"DUMP_PARTICLES": _flag("particles" in needs), "DUMP_CONTACTS": _flag("contacts" in needs)}
+
+
+def table_analyses(scene: dict[str, Any]) -> list[str]:
+    """The analyses ``postproc analyse`` runs for this scene."""
+    return [a for a in scene["analyses"] if a in TABLE_ANALYSES]
+
+
+def wants_figures(scene: dict[str, Any]) -> bool:
+    """Crown figures need the sample tables, i.e. a dump-based table analysis."""
+    return any(a in ("energies", "coordination", "networks", "events") for a in scene["analyses"])
 
 
 def var_args(variables: dict[str, Any]) -> str:

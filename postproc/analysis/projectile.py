@@ -61,6 +61,16 @@ class Projectile(AnalysisBase):
         results.tables["projectile"] = df
 
 
+def _with_release_row(log_df: pd.DataFrame, params: Mapping[str, Any], m: float, g: float
+                      ) -> pd.DataFrame:
+    """Prepend step 0, which fix print does not write, from the deck's recorded release state."""
+    if "p_vy0" not in params or (len(log_df) and int(log_df["step"].iloc[0]) == 0):
+        return log_df
+    row = {"step": 0, "x": params["p_x0"], "y": params["p_y0"], "vx": params["p_vx0"],
+           "vy": params["p_vy0"], "omega": params.get("SPIN", 0.0), "fx": 0.0, "fy": -m * g}
+    return pd.concat([pd.DataFrame([row]), log_df], ignore_index=True)
+
+
 def projectile_table_from_log(log_df: pd.DataFrame, params: Mapping[str, Any], dt: float
                               ) -> pd.DataFrame:
     """Projectile table from projectile.txt alone (no particle dump).
@@ -77,6 +87,7 @@ def projectile_table_from_log(log_df: pd.DataFrame, params: Mapping[str, Any], d
     r = float(params.get("RP_RM", 1.0)) * float(params["RM"])
     m = float(params["RHO"]) * 4.0 / 3.0 * np.pi * r ** 3
     g = float(params.get("G_ACC", 9.81)) if int(params.get("GRAVITY", 0)) == 1 else 0.0
+    log_df = _with_release_row(log_df, params, m, g)
     vx, vy, om = (log_df[k].to_numpy(float) for k in ("vx", "vy", "omega"))
     tr, rot = kinetic_energy(m, r, vx, vy, om)
     df = pd.DataFrame({

@@ -12,8 +12,8 @@ step s and prints the projectile line of step s + DUMP_EVERY only after that.
   step s, removes later checkpoints, and returns ``-var RESUME 1 -var DEPOSIT <checkpoint>``; or
 * starts afresh: removes every output of an earlier attempt and returns ``-var DEPOSIT <restart>``.
 
-A run resumes only if it was started with the same deck arguments (``resume.key``), so a
-changed scene never continues an old trajectory.
+A run resumes only if it was started with the same deck arguments and deck files
+(``resume.key``), so a changed scene or deck never continues an old trajectory.
 """
 
 from __future__ import annotations
@@ -93,9 +93,15 @@ def truncate_print_after(path: Path, step: int) -> None:
     os.truncate(path, keep)
 
 
-def run_key(deck_args: str) -> str:
-    """Fingerprint of the deck arguments a run was started with."""
-    return hashlib.sha256(" ".join(deck_args.split()).encode()).hexdigest()
+DECKS = Path(__file__).resolve().parents[2] / "decks"
+
+
+def run_key(deck_args: str, decks: Path = DECKS) -> str:
+    """Fingerprint of a run: its deck arguments and the text of every deck file."""
+    digest = hashlib.sha256(" ".join(deck_args.split()).encode())
+    for path in sorted(decks.rglob("*.lig")):
+        digest.update(path.relative_to(decks).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
 
 
 def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str) -> list[str]:

@@ -5,23 +5,21 @@ rule analyse:
     input:
         run="results/{run}/impact/run.json",
     output:
-        crowns="results/{run}/tables/crowns.parquet",
-        sample="results/{run}/tables/sample.parquet",
-        projectile="results/{run}/tables/projectile.parquet",
+        # summary.json is written last: the tables of the scene's analyses are beside it
         summary="results/{run}/tables/summary.json",
     log:
         "results/{run}/tables/analyse.log",
     params:
         run_dir=input_dir,
         out=output_dir,
+        analyses=analyses_arg,
     shell:
-        "postproc analyse {params.run_dir} --out {params.out} > {log} 2>&1"
+        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses} -q > {log} 2>&1"
 
 
 rule figures:
     input:
-        crowns="results/{run}/tables/crowns.parquet",
-        sample="results/{run}/tables/sample.parquet",
+        summary="results/{run}/tables/summary.json",
     output:
         directory("results/{run}/figures"),
     log:

@@ -9,7 +9,20 @@ sys.path.insert(0, workflow.basedir)
 # rules call the `postproc` of the interpreter that runs this workflow (.venv)
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
-from postproc.scene import SceneError, deposit_key, deposit_vars, expand_runs, impact_vars, load_scene, var_args, SCENE_DIR
+from postproc.scene import (SCENE_DIR, SceneError, deposit_key, deposit_vars, expand_runs, impact_vars,
+                            load_scene, table_analyses, var_args, wants_figures)
+
+
+def _deposit_owners():
+    """Deposit key -> the first scene file (by name) with that sample: scenes that share a
+    sample share one deposition, results/<owner>/deposit/, even across invocations."""
+    owners = {}
+    for path in sorted(SCENE_DIR.glob("*.yaml")):
+        try:
+            owners.setdefault(deposit_key(load_scene(path)), path.stem)
+        except SceneError:
+            continue  # a broken scene that is not requested must not stop the others
+    return owners
 
 
 def _load_runs(cfg):
@@ -19,12 +32,12 @@ def _load_runs(cfg):
     except SceneError as exc:
         sys.stderr.write(f"Error in the workflow input: {exc}\n")
         sys.exit(1)
+    owners = _deposit_owners()
     deposits, deposit_of = {}, {}
     for run in runs.values():
-        base = load_scene(SCENE_DIR / f"{run.scene_name}.yaml")
-        shared = deposit_key(run.scene) == deposit_key(base)
-        dep_id = run.scene_name if shared else run.run_id
-        deposits[dep_id] = base if shared else run.scene
+        key = deposit_key(run.scene)
+        dep_id = owners.get(key, run.run_id)
+        deposits[dep_id] = run.scene
         deposit_of[run.run_id] = dep_id
     return runs, deposits, deposit_of
 
@@ -44,6 +57,9 @@ def liggghts_command(wildcards, threads):
     """stdbuf keeps LIGGGHTS's error text when MPI aborts; mpirun only for more than one rank."""
     mpi = f"mpirun --allow-run-as-root -np {threads} " if int(threads) > 1 else ""
     return f"stdbuf -o0 -e0 {mpi}liggghts"
+
+
+DECK_FILES = sorted(str(p) for p in Path("decks").rglob("*.lig"))  # a deck edit re-runs the phases
 
 
 def input_dir(wildcards, input):
@@ -69,8 +85,15 @@ def deposit_restart(wildcards):
 
 
 
+def analyses_arg(wildcards):
+    return ",".join(table_analyses(RUNS[wildcards.run].scene))
+
+
 def final_targets():
+    """Tables of every run; figures only where the scene's analyses feed them."""
     targets = []
-    for run_id in RUNS:
-        targets += [f"results/{run_id}/tables/summary.json", f"results/{run_id}/figures"]
+    for run_id, run in RUNS.items():
+        targets.append(f"results/{run_id}/tables/summary.json")
+        if wants_figures(run.scene):
+            targets.append(f"results/{run_id}/figures")
     return targets

@@ -4,6 +4,8 @@
 
 
 rule deposit:
+    input:
+        decks=DECK_FILES,
     output:
         restart="results/{dep}/deposit/deposit.restart",
         run="results/{dep}/deposit/run.json",
@@ -21,6 +23,7 @@ rule deposit:
 rule impact:
     input:
         restart=deposit_restart,
+        decks=DECK_FILES,
     output:
         run="results/{run}/impact/run.json",
     log:

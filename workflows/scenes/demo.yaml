@@ -29,6 +29,8 @@ effects:
   friction_deg: 30.0      # [deg] after deposition
   damping: false          # no viscous damping: friction is the only dissipation
   restitution: 1.0        # [-] used only when damping is true
+  rolling: false          # rolling resistance (epsd2)
+  rolling_coefficient: 0.0  # [-] used only when rolling is true
   walls:
     bottom: true
     sides: true
@@ -37,5 +39,7 @@ numerics:
   dt_hertz_fraction: 0.05 # [-] of the Hertz time at the impact speed (upper bound on dt)
   dump_every: 100         # [steps]
   t_end: 0.5              # [s] after release
+  ke_end: 0.0             # [J] end once the grains' KE falls below this (0: off)
+  end_on_rebound: false   # end once the projectile has rebounded and left contact
   checkpoint_dt: 0.25     # [s]
 analyses: [energies, coordination, networks, events, projectile]
