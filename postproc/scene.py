@@ -109,6 +109,10 @@ def _schema_message(error: jsonschema.ValidationError) -> str:
         return f"must be of type {error.validator_value}"
     if kind == "enum":
         return f"must be one of {error.validator_value}"
+    if kind == "minItems":
+        return f"must list at least {error.validator_value} item(s)"
+    if kind == "uniqueItems":
+        return "must not list an item twice"
     return error.message
 
 
