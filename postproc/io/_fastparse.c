@@ -18,6 +18,7 @@
  * Only the Python buffer protocol is used (no numpy headers): the module builds with the
  * project's own `pip install -e .` without extra build requirements.
  */
+#define _GNU_SOURCE
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
@@ -93,6 +94,43 @@ slow: {
     }
 }
 
+static inline int is_sep(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
+
+/* Fast inline parse of a plain decimal at s (sign, digits, '.', digits, exponent) that ends at a
+ * separator or eol; returns the end pointer, or NULL if the field needs the general parser. */
+static inline const char *fast_number(const char *s, const char *eol, double *out) {
+    int neg = 0;
+    if (*s == '-') { neg = 1; s++; } else if (*s == '+') s++;
+    uint64_t mant = 0;
+    int ndig = 0, exp10 = 0, any = 0;
+    while (s < eol && *s == '0') { s++; any = 1; }
+    while (s < eol && (unsigned)(*s - '0') < 10u) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; s++; }
+    any |= ndig;
+    if (s < eol && *s == '.') {
+        s++;
+        if (mant == 0) while (s < eol && *s == '0') { exp10--; s++; any = 1; }
+        while (s < eol && (unsigned)(*s - '0') < 10u) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; exp10--; s++; any = 1; }
+    }
+    if (!any || ndig > 15) return NULL;
+    if (s < eol && (*s == 'e' || *s == 'E')) {
+        s++;
+        int eneg = 0, e = 0, edig = 0;
+        if (s < eol && (*s == '-' || *s == '+')) { eneg = (*s == '-'); s++; }
+        while (s < eol && (unsigned)(*s - '0') < 10u && edig < 6) { e = e * 10 + (*s - '0'); edig++; s++; }
+        if (!edig) return NULL;
+        exp10 += eneg ? -e : e;
+    }
+    if (s < eol && !is_sep(*s) && *s != '\n') return NULL;
+    double v;
+    if (mant == 0) v = 0.0;
+    else if (exp10 >= -22 && exp10 <= 22) {
+        v = (double)mant;  /* exact: mant < 10^15 < 2^53 */
+        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
+    } else return NULL;
+    *out = neg ? -v : v;
+    return s;
+}
+
 static PyObject *parse_into(PyObject *self, PyObject *args) {
     Py_buffer in, out;
     Py_ssize_t ncol;
@@ -110,27 +148,29 @@ static PyObject *parse_into(PyObject *self, PyObject *args) {
     int err = 0;  /* 1 short row, 2 bad field, 3 too many rows */
     Py_BEGIN_ALLOW_THREADS
     while (p < end) {
-        const char *eol = memchr(p, '\n', (size_t)(end - p));
-        if (!eol) eol = end;
         const char *q = p;
-        while (q < eol && is_space(*q)) q++;
-        if (q == eol) { p = eol + 1; continue; }  /* blank line */
+        while (q < end && is_sep(*q)) q++;
+        if (q == end) break;
+        if (*q == '\n') { p = q + 1; continue; }  /* blank line */
         if (row >= cap) { err = 3; break; }
         double *r = dst + row * ncol;
         Py_ssize_t c = 0;
-        while (c < ncol) {
-            while (q < eol && is_space(*q)) q++;
-            if (q == eol) break;
-            const char *f = q;
-            while (q < eol && !is_space(*q)) q++;
-            if (parse_field(f, q, r + c) != 0) { err = 2; break; }
-            if (r[c] != r[c]) nbad++;
-            c++;
+        for (; c < ncol; c++) {
+            while (q < end && is_sep(*q)) q++;
+            if (q == end || *q == '\n') break;
+            const char *e = fast_number(q, end, r + c);
+            if (e == NULL) {  /* general path: the token up to the next separator */
+                const char *f = q;
+                while (q < end && !is_sep(*q) && *q != '\n') q++;
+                if (parse_field(f, q, r + c) != 0) { err = 2; break; }
+                if (r[c] != r[c]) nbad++;
+            } else q = e;
         }
         if (err) break;
         if (c < ncol) { err = 1; break; }
         row++;
-        p = eol + 1;
+        const char *eol = memchr(q, '\n', (size_t)(end - q));
+        p = eol ? eol + 1 : end;
     }
     Py_END_ALLOW_THREADS
     if (err == 1) PyErr_Format(PyExc_ValueError, "data row %zd has fewer than %zd values", row + 1, ncol);
@@ -143,10 +183,33 @@ done:
     return result;
 }
 
+/* scan_markers(buf) -> list of offsets i where buf[i-1] == '\n' and buf[i:] starts with
+ * "ITEM: TIMESTEP" (i >= 1; the caller checks offset 0). */
+static PyObject *scan_markers(PyObject *self, PyObject *args) {
+    Py_buffer in;
+    if (!PyArg_ParseTuple(args, "y*", &in)) return NULL;
+    static const char mark[] = "\nITEM: TIMESTEP";
+    const size_t m = sizeof mark - 1;
+    PyObject *list = PyList_New(0);
+    const char *base = (const char *)in.buf, *p = base, *end = base + in.len;
+    while (list && (size_t)(end - p) >= m) {
+        const char *hit = memmem(p, (size_t)(end - p), mark, m);
+        if (!hit) break;
+        PyObject *v = PyLong_FromSsize_t((Py_ssize_t)(hit - base) + 1);
+        if (!v || PyList_Append(list, v) < 0) { Py_XDECREF(v); Py_CLEAR(list); break; }
+        Py_DECREF(v);
+        p = hit + 1;
+    }
+    PyBuffer_Release(&in);
+    return list;
+}
+
 static PyMethodDef methods[] = {
     {"parse_into", parse_into, METH_VARARGS,
      "parse_into(buf, out, ncol) -> (n_rows, n_nan): parse whitespace-separated rows into a "
      "C-contiguous float64 buffer."},
+    {"scan_markers", scan_markers, METH_VARARGS,
+     "scan_markers(buf) -> offsets of 'ITEM: TIMESTEP' lines that follow a newline."},
     {NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_fastparse",

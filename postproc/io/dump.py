@@ -126,24 +126,38 @@ def find_markers(path: Path, chunk: int = _CHUNK) -> np.ndarray:
     """
     offsets: list[int] = []
     keep = len(_MARK)  # bytes carried over: a marker cut by a chunk edge, plus its preceding byte
-    with open(path, "rb") as handle:
+    scan = _fastparse.scan_markers if _fastparse is not None else _scan_markers
+    buf = bytearray(keep + chunk)  # [tail | block], reused
+    with open(path, "rb", buffering=0) as handle:
         base = 0  # absolute offset of the next block
-        tail = b""
+        ntail = 0
+        view = memoryview(buf)
         while True:
-            block = handle.read(chunk)
-            if not block:
+            got = handle.readinto(view[ntail:ntail + chunk])
+            if not got:
                 break
-            buf = tail + block
-            start = base - len(tail)
-            pos = buf.find(_MARK)
-            while pos != -1:
-                if start + pos == 0 or (pos > 0 and buf[pos - 1] == 0x0A):
-                    offsets.append(start + pos)
-                pos = buf.find(_MARK, pos + 1)
-            tail = buf[-keep:]
-            base += len(block)
+            n = ntail + got
+            start = base - ntail  # absolute offset of buf[0]
+            if start == 0 and buf.startswith(_MARK):
+                offsets.append(0)
+            offsets.extend(start + pos for pos in scan(view[:n]))
+            ntail = min(keep, n)
+            buf[:ntail] = buf[n - ntail:n]
+            base += got
+        view.release()
     # a marker fully inside the overlap could be found twice: deduplicate
     return np.unique(np.asarray(offsets, dtype=np.int64))
+
+
+def _scan_markers(buf: memoryview) -> list[int]:
+    """Offsets of ``ITEM: TIMESTEP`` preceded by a newline in ``buf`` (pure-Python scan)."""
+    data = bytes(buf)
+    out: list[int] = []
+    pos = data.find(b"\n" + _MARK)
+    while pos != -1:
+        out.append(pos + 1)
+        pos = data.find(b"\n" + _MARK, pos + 1)
+    return out
 
 
 def _parse_header(path: Path, blob: bytes, offset: int) -> _Header | None:
