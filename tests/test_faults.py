@@ -1,0 +1,154 @@
+"""Faults: a killed impact resumes from its latest checkpoint without mixing frames; a failed
+LIGGGHTS run fails its rule and leaves nothing complete-looking; the same scene and seed give
+identical tables."""
+
+from __future__ import annotations
+
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from conftest import REPO, SMALL_SAMPLE, run_deck
+from postproc.io.checkpoint import checkpoints, last_printed_step, prepare_run_dir
+from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
+from postproc.io.dump import DumpReader
+from postproc.io.runinfo import write_run_json
+from postproc.pipeline import analyse
+from postproc.scene import SCENE_DIR, read_yaml
+
+pytestmark = pytest.mark.liggghts
+
+IMPACT_ARGS = {**SMALL_SAMPLE, "T_END": 0.3, "DUMP_EVERY": 50, "CKPT_DT": 0.02}
+
+
+def _command(out: Path, extra: list[str]) -> list[str]:
+    args = ["liggghts", "-echo", "none", "-in", "decks/impact.lig", "-var", "OUT", str(out), *extra]
+    for name, value in IMPACT_ARGS.items():
+        args += ["-var", name, str(value)]
+    return args
+
+
+def _key() -> str:
+    return " ".join(f"-var {k} {v}" for k, v in IMPACT_ARGS.items())
+
+
+def _run_to_end(out: Path, restart: Path) -> None:
+    extra = prepare_run_dir(out, restart, _key())
+    subprocess.run(_command(out, extra), cwd=REPO, check=True, capture_output=True)
+    write_run_json(out)
+
+
+def _run_and_kill(out: Path, restart: Path) -> int:
+    """Start a fresh run and SIGKILL it once a checkpoint is known complete; return its step."""
+    extra = prepare_run_dir(out, restart, _key())
+    proc = subprocess.Popen(_command(out, extra), cwd=REPO, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        done = [s for s in checkpoints(out) if s < last_printed_step(out / "projectile.txt")]
+        if done:
+            proc.send_signal(signal.SIGKILL)
+            proc.wait()
+            return max(done)
+        time.sleep(0.005)
+    proc.kill()
+    pytest.fail("the run ended before it could be killed after a checkpoint")
+
+
+def _frames(path: Path, columns) -> DumpReader:
+    return DumpReader(path, columns)
+
+
+def test_killed_run_resumes_without_mixing_frames(small_deposit: Path, tmp_path: Path) -> None:
+    restart = small_deposit / "deposit.restart"
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    _run_to_end(whole, restart)
+    _run_and_kill(killed, restart)
+    assert not (killed / "run.json").exists()
+    resume_args = prepare_run_dir(killed, restart, _key())
+    assert resume_args[:4] == ["-var", "RESUME", "1", "-var"]
+    resumed_at = int(Path(resume_args[-1]).name.split(".")[1])
+    subprocess.run(_command(killed, resume_args), cwd=REPO, check=True, capture_output=True)
+    write_run_json(killed)
+
+    for name, columns in (("particles.dump", PARTICLE_COLUMNS), ("contacts.dump", CONTACT_COLUMNS)):
+        a, b = _frames(whole / name, columns), _frames(killed / name, columns)
+        # every output step exactly once, as in the uninterrupted run
+        np.testing.assert_array_equal(a.steps, b.steps)
+        for k in np.flatnonzero(a.steps < resumed_at):
+            np.testing.assert_array_equal(a.read(int(k)).data, b.read(int(k)).data)
+    # the resumed run writes the checkpoint's frame again: same state (row order may differ)
+    a, b = _frames(whole / "particles.dump", PARTICLE_COLUMNS), _frames(killed / "particles.dump", PARTICLE_COLUMNS)
+    k = int(np.flatnonzero(a.steps == resumed_at)[0])
+    fa, fb = a.read(k).data, b.read(k).data
+    state = slice(0, 9)  # id .. omegaz; wall forces are re-evaluated at the set-up
+    np.testing.assert_array_equal(fa[np.argsort(fa[:, 0]), state], fb[np.argsort(fb[:, 0]), state])
+    steps = lambda p: [int(l.split()[0]) for l in p.read_text().splitlines() if l and not l.startswith("#")]
+    assert steps(whole / "projectile.txt") == steps(killed / "projectile.txt")
+
+    ta, tb = tmp_path / "ta", tmp_path / "tb"
+    analyse(whole, ta)
+    analyse(killed, tb)
+    sa, sb = pd.read_parquet(ta / "sample.parquet"), pd.read_parquet(tb / "sample.parquet")
+    before = sa.step < resumed_at
+    pd.testing.assert_frame_equal(sa[before].reset_index(drop=True), sb[before].reset_index(drop=True))
+    # After the checkpoint the runs are alike, not identical: LIGGGHTS re-evaluates granular
+    # forces with full-step velocities when a run starts (read_restart documentation), and the
+    # flow then diverges chaotically. The energy budget stays within 1 % of the input
+    # (measured: 0.3 %), which a wrong restart (lost contact history, wrong dt) exceeds.
+    e_input = sa.e_input.iloc[0]
+    assert np.max(np.abs(sa.e_total - sb.e_total)) / e_input < 0.01
+    assert not (killed / "final.dump.tmp").exists()
+
+
+def test_changed_arguments_never_resume_an_old_run(small_deposit: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    _run_and_kill(out, small_deposit / "deposit.restart")
+    args = prepare_run_dir(out, small_deposit / "deposit.restart", _key() + " -var V 30")
+    assert args == ["-var", "DEPOSIT", str(small_deposit / "deposit.restart")]
+    assert not checkpoints(out) and not (out / "particles.dump").exists()
+
+
+def test_same_scene_and_seed_give_identical_tables(tmp_path: Path) -> None:
+    tables = []
+    for k in range(2):
+        dep, imp = tmp_path / f"dep{k}", tmp_path / f"imp{k}"
+        run_deck("decks/deposit.lig", dep, L_RM=12, D_RM=8, T_MAX=3, T_MIN=0.5)
+        run_deck("decks/impact.lig", imp, L_RM=12, D_RM=8, T_END=0.02, DUMP_EVERY=20,
+                 DEPOSIT=dep / "deposit.restart")
+        write_run_json(imp)
+        analyse(imp, tmp_path / f"t{k}")
+        tables.append({n: pd.read_parquet(tmp_path / f"t{k}" / f"{n}.parquet")
+                       for n in ("crowns", "sample", "projectile")})
+    for name in tables[0]:
+        pd.testing.assert_frame_equal(tables[0][name], tables[1][name], check_exact=True)
+
+
+def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log() -> None:
+    scene = read_yaml(SCENE_DIR / "demo.yaml")
+    scene["effects"]["walls"]["sides"] = False  # the grains spread out of the box: lost atoms
+    scene["numerics"]["t_end"] = 2.0
+    path = SCENE_DIR / "zz_test_fail.yaml"
+    path.write_text(yaml.safe_dump(scene))
+    results = REPO / "results" / "zz_test_fail"
+    try:
+        proc = subprocess.run([sys.executable, "-m", "snakemake", "--cores", "1", "--config",
+                               "scenes=zz_test_fail", "--", "results/zz_test_fail/impact/run.json"],
+                              cwd=REPO, capture_output=True, text=True, timeout=900)
+        log = (results / "impact" / "liggghts.log").read_text(errors="replace")
+    finally:
+        path.unlink()
+    try:
+        assert proc.returncode != 0
+        assert "ERROR" in log and "Lost atoms" in log, log[-2000:]
+        assert not (results / "impact" / "run.json").exists()
+    finally:
+        shutil.rmtree(results, ignore_errors=True)
