@@ -127,6 +127,7 @@ def crown_sum(crown: np.ndarray, values: np.ndarray | None, n: int) -> np.ndarra
     numpy.ndarray
         Shape ``(n,)``, float64.
     """
-    ok = crown >= 0
-    w = None if values is None else np.asarray(values, dtype=np.float64)[ok]
-    return np.bincount(crown[ok], weights=w, minlength=n)[:n].astype(np.float64)
+    # crowns are >= BEYOND (-2): shift by 2 and drop the first two bins instead of masking.
+    # bincount adds the weights of each bin in input order either way: identical sums.
+    w = None if values is None else np.asarray(values, dtype=np.float64)
+    return np.bincount(crown + 2, weights=w, minlength=n + 2)[2:n + 2].astype(np.float64)

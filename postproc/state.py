@@ -81,8 +81,20 @@ class FrameState:
 
     @cached_property
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """Particle-frame rows of id1 and id2, shape (m,) each."""
-        return self.p.index_of(self.c.id1), self.p.index_of(self.c.id2)
+        """Particle-frame rows of id1 and id2, shape (m,) each.
+
+        Same rows as ``ParticleFrame.index_of``; when the ids are a dense range (the decks'
+        1..N) a direct lookup replaces the two binary searches.
+        """
+        ids = self.p.id
+        c = self.c
+        n = ids.size
+        if n and len(c) and int(ids[-1]) - int(ids[0]) + 1 == n:
+            lo = int(ids[0])
+            i, j = c.id1 - lo, c.id2 - lo
+            if (i.min() >= 0 and j.min() >= 0 and i.max() < n and j.max() < n):
+                return i, j
+        return self.p.index_of(c.id1), self.p.index_of(c.id2)
 
     @cached_property
     def geometry(self) -> dict[str, np.ndarray]:
@@ -133,13 +145,22 @@ class FrameState:
         return self.is_grain_grain & (self.geometry["fn"] > self.mean_fn)
 
     @cached_property
+    def keys(self) -> np.ndarray:
+        """Unordered pair keys of the touching contacts, shape (m,) int64 (computed once)."""
+        return self.c.keys
+
+    @cached_property
+    def _gg_keys_unsorted(self) -> np.ndarray:
+        return self.keys[self.is_grain_grain]
+
+    @cached_property
     def gg_keys(self) -> np.ndarray:
         """Sorted unordered pair keys of the grain-grain contacts, shape (g,) int64."""
-        return self.c.keys[self.is_grain_grain][self._gg_order]
+        return self._gg_keys_unsorted[self._gg_order]
 
     @cached_property
     def _gg_order(self) -> np.ndarray:
-        return np.argsort(self.c.keys[self.is_grain_grain], kind="stable")
+        return np.argsort(self._gg_keys_unsorted, kind="stable")
 
     def gg_sorted(self, values: np.ndarray) -> np.ndarray:
         """Per-contact ``values`` restricted to grain-grain contacts, in ``gg_keys`` order."""

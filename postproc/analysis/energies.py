@@ -63,6 +63,7 @@ class Energies(AnalysisBase):
             raise ValueError("energies: no release frame")
         self._ids0 = rel.p.id
         self._my0 = rel.p.mass * rel.p.y
+        self._my0_sum = self._my0.sum()
         tr, rot = rel.ek_parts
         proj = rel.p.is_projectile
         self._e_proj_release = float(tr[proj].sum() + rot[proj].sum())
@@ -100,10 +101,15 @@ class Energies(AnalysisBase):
         es_wall = float(w.es_normal.sum() + w.es_tangential.sum())
         es_proj = float(en[~gg].sum() + et[~gg].sum())
         es = float(en[gg].sum() + et[gg].sum()) + es_proj + es_wall
-        idx = np.searchsorted(self._ids0, s.p.id)
-        idx = np.minimum(idx, self._ids0.size - 1)
-        known = self._ids0[idx] == s.p.id
-        ep = self.context.g * float((s.p.mass[known] * s.p.y[known]).sum() - self._my0[idx[known]].sum())
+        if s.p.id.size == self._ids0.size and np.array_equal(s.p.id, self._ids0):
+            # same particles as at release (the usual case): no id matching needed
+            ep = self.context.g * float((s.p.mass * s.p.y).sum() - self._my0_sum)
+        else:
+            idx = np.searchsorted(self._ids0, s.p.id)
+            idx = np.minimum(idx, self._ids0.size - 1)
+            known = self._ids0[idx] == s.p.id
+            ep = self.context.g * float((s.p.mass[known] * s.p.y[known]).sum()
+                                        - self._my0[idx[known]].sum())
         sample = {
             "ek_material": float(ek[~proj].sum()),
             "ek_projectile": float(ek[proj].sum()),

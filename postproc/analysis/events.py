@@ -15,8 +15,8 @@ rest) are ignored. Without any projectile contact, counting starts at the first 
 Events depend on the dump interval (a contact that opens and closes between two frames is not
 seen), which is why the paper tracks cumulative counts.
 
-Implementation: sorted int64 keys, :func:`numpy.intersect1d` / :func:`numpy.isin` and
-:func:`numpy.bincount`; no Python loop over contacts.
+Implementation: sorted int64 keys matched with :func:`numpy.searchsorted` (same indices as
+:func:`numpy.intersect1d`), :func:`numpy.bincount`; no Python loop over contacts.
 """
 
 from __future__ import annotations
@@ -51,7 +51,13 @@ def count_events(prev_keys: np.ndarray, prev_strong: np.ndarray, prev_crown: np.
         ``openings``, ``creations``, ``weak_to_strong``, ``strong_to_weak``: arrays of shape
         ``(n_crowns,)`` (float64 counts), plus ``*_total`` floats for the whole sample.
     """
-    _, ia, ib = np.intersect1d(prev_keys, keys, assume_unique=True, return_indices=True)
+    # common keys of two sorted unique arrays: ia (in prev_keys) and ib (in keys), both
+    # increasing, as numpy.intersect1d(..., assume_unique=True, return_indices=True) gives them
+    pos = np.searchsorted(keys, prev_keys)
+    hit = pos < keys.size
+    hit[hit] = keys[pos[hit]] == prev_keys[hit]
+    ia = np.flatnonzero(hit)
+    ib = pos[ia]
     kept_prev = np.zeros(prev_keys.size, bool)
     kept_prev[ia] = True
     kept_now = np.zeros(keys.size, bool)
