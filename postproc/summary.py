@@ -1,7 +1,9 @@
 """Headline numbers of a run, computed from the tables only (summary.json).
 
 * ``crowns[k]``: ``h`` (inner distance, m), ``ke_peak_time`` (s) and ``ke_peak`` (J): time and
-  value of the largest crown kinetic energy; ``openings_stop_time`` (s): the earliest dump time
+  value of the largest crown kinetic energy within the propagation window, the first
+  :data:`PEAK_WINDOW` seconds (the paper's Fig. 2b peaks; later maxima come from the
+  projectile falling back or the sample rearranging during the balance recovery); ``openings_stop_time`` (s): the earliest dump time
   after which the crown's cumulative openings grow by less than 1 % of their final value
   (None without openings).
 * ``front``: a least-squares line ``t_peak = t0 + d / c`` through (crown mid-distance
@@ -35,6 +37,9 @@ from postproc.geometry import ImpactPoint
 log = logging.getLogger(__name__)
 
 OPENINGS_STOP_FRACTION = 0.01
+#: [s] window after release searched for the kinetic-energy peak of each crown. The front
+#: crosses 100 Rm at ~1000 m/s in ~0.03 s; 0.1 s leaves room for slower, softer samples.
+PEAK_WINDOW = 0.1
 
 
 def openings_stop_time(time: np.ndarray, cum: np.ndarray,
@@ -69,7 +74,8 @@ def _crowns_summary(cdf: pd.DataFrame) -> tuple[list[dict[str, Any]], dict[str, 
         g = g.sort_values("step")
         row: dict[str, Any] = {"crown": int(k), "h": float(g["r_inner"].iloc[0])}
         if "ek" in g:
-            i = int(np.argmax(g["ek"].to_numpy()))
+            early = g["time"].to_numpy() <= PEAK_WINDOW
+            i = int(np.argmax(np.where(early, g["ek"].to_numpy(), -np.inf)))
             row["ke_peak_time"] = float(g["time"].iloc[i])
             row["ke_peak"] = float(g["ek"].iloc[i])
             has_grains = "n_particles" not in g or g["n_particles"].max() > 0
