@@ -160,7 +160,12 @@ def test_projectile_only_run(small_impact, tmp_path):
     analyse(run, tmp_path / "t")
     p = pd.read_parquet(tmp_path / "t" / "projectile.parquet")
     log = np.loadtxt(run / "projectile.txt")
-    assert len(p) == len(log)
+    # fix print starts at DUMP_EVERY: the release row (step 0) comes from the deck's record
+    assert len(p) == len(log) + 1
+    params = json.loads((run / "run.json").read_text())["params"]
+    assert p["step"].iloc[0] == 0 and p["vy"].iloc[0] == params["p_vy0"] == -20.0
+    assert p["y"].iloc[0] == params["p_y0"]
+    p = p.iloc[1:].reset_index(drop=True)
     np.testing.assert_array_equal(p["vy"], log[:, 4])
     assert (p["n_contacts"] == -1).all()  # unknown without the contact dump
     dt = json.loads((run / "run.json").read_text())["dt"]
