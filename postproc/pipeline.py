@@ -26,6 +26,7 @@ from postproc.geometry import Crowns, ImpactPoint, fallback_impact_point
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS, PROJECTILE_COLUMNS
 from postproc.io.dump import DumpError, DumpReader
 from postproc.material import Material
+from postproc.stability import check_sample_table
 from postproc.state import FrameState
 from postproc.summary import summarise
 from postproc import tables
@@ -228,6 +229,7 @@ def analyse(run_dir: Path, out_dir: Path, analyses: Sequence[str] = DEFAULT_ANAL
                  "crown_width": ctx.crowns.width, "n_crowns": ctx.crowns.n})
     cdf = tables.crowns_table(steps, ctx.dt, ctx.crowns.r_inner, ctx.crowns.r_outer, crown_cols)
     sdf = tables.sample_table(steps, ctx.dt, sample_cols)
+    check_sample_table(sdf, run_dir)  # an unstable run is refused: no table is written
     out_dir.mkdir(parents=True, exist_ok=True)
     written["crowns"] = out_dir / "crowns.parquet"
     written["sample"] = out_dir / "sample.parquet"

@@ -1,0 +1,82 @@
+"""Refuse numerically unstable runs before any table is written.
+
+An explicit DEM run whose time step is above the stability limit (bypassing the scene check
+``numerics.dt_fraction <= DT_FRACTION_MAX`` of :mod:`postproc.scene`) either loses atoms, and
+LIGGGHTS stops with an error, or its energy grows without bound. :func:`check_sample_table`
+looks at the whole-sample energy budget and refuses the run when
+
+* any energy is NaN or infinite (a blown-up state), or
+* grains are lost (``n_particles`` below its release value), or
+* the total energy exceeds the input, max (e_total - e_input) / e_input, by more than
+  :data:`ENERGY_EXCESS_MAX`.
+
+Why 5 %: physically e_total <= e_input (friction only dissipates). A stable run still shows
+a small excess: LIGGGHTS's incremental tangential spring is not a potential (its stiffness
+grows with the overlap), which creates up to ~2 % of e_input in a frictional bed, independent
+of dt (tests/test_hard_cases.py, H2/H4/H5 and docs/hard_cases.md), plus the integration error
+(~2e-4 at the default dt). A blown-up run exceeds the input by orders of magnitude within a
+few dump frames (H7: x 5e5 at DT_FRAC 2). 5 % separates the two with margin on both sides.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+#: Largest accepted max (e_total - e_input) / e_input of a run (see the module docstring).
+ENERGY_EXCESS_MAX = 0.05
+
+_FINITE_COLUMNS = ("ek_material", "ek_projectile", "es", "ep_gravity", "e_total", "e_input")
+
+
+class UnstableRunError(ValueError):
+    """The run is numerically unstable; its results must not be used (one-line message)."""
+
+
+def _where(sdf: pd.DataFrame, k: int) -> str:
+    return f"step {int(sdf['step'].iloc[k])} (t = {float(sdf['time'].iloc[k]):.6g} s)"
+
+
+def check_sample_table(sdf: pd.DataFrame, run_dir: Path | str,
+                       excess_max: float = ENERGY_EXCESS_MAX) -> None:
+    """Raise :class:`UnstableRunError` when the sample table shows an unstable run.
+
+    Parameters
+    ----------
+    sdf : pandas.DataFrame
+        The sample table (``tables.sample_table``): step, time, energies, n_particles.
+    run_dir : path
+        Named in the message.
+    excess_max : float
+        Largest accepted (e_total - e_input) / e_input.
+    """
+    if len(sdf) == 0:
+        return
+    hint = ("a failed run, not results; reduce the time step "
+            "(scene numerics.dt_fraction, deck DT_FRAC / DT_HERTZ_FRAC)")
+    found: list[tuple[int, str]] = []  # (row, what) of the first failure of each check
+    cols = [c for c in _FINITE_COLUMNS if c in sdf.columns]
+    bad = ~np.isfinite(sdf[cols].to_numpy(dtype=float)).all(axis=1)
+    if bad.any():
+        found.append((int(np.flatnonzero(bad)[0]), "non-finite energy"))
+    if "n_particles" in sdf.columns:
+        n = sdf["n_particles"].to_numpy()
+        lost = n < n[0]
+        if lost.any():
+            k = int(np.flatnonzero(lost)[0])
+            found.append((k, f"{int(n[0] - n[k])} grain(s) lost"))
+    if "e_total" in sdf.columns and "e_input" in sdf.columns:
+        e_in = sdf["e_input"].to_numpy(dtype=float)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            excess = (sdf["e_total"].to_numpy(dtype=float) - e_in) / np.abs(e_in)
+        over = excess > excess_max
+        if over.any():
+            k = int(np.flatnonzero(over)[0])
+            found.append((k, f"total energy exceeds the input by {100 * excess[k]:.3g} % "
+                             f"(limit {100 * excess_max:g} %, max {100 * np.nanmax(excess):.3g} %)"))
+    if found:
+        k, what = min(found)
+        raise UnstableRunError(f"{run_dir}: numerically unstable: {what} at {_where(sdf, k)}; "
+                               f"{hint}")
