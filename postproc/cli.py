@@ -7,6 +7,8 @@ analyse RUN_DIR         one pass over the dumps -> crowns/sample/projectile tabl
 figures TABLES_DIR      the paper's figures from the tables
 checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
+vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
+render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
 """
 
 from __future__ import annotations
@@ -76,6 +78,35 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_vtk(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from postproc.vtk import write_vtk
+
+    def progress(iterable, total):
+        return tqdm(iterable, total=total, unit="frame", desc="vtk", disable=args.quiet)
+
+    files = write_vtk(Path(args.run_dir), Path(args.out), args.stride, not args.ascii,
+                      args.crown_width_rm, args.allow_truncated, progress)
+    log.info("wrote %d particle and contact frames, particles.pvd, contacts.pvd, crowns.vtp, "
+             "walls.vtp in %s", len(files), args.out)
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from postproc.render import render_run
+
+    times = [float(t) for t in args.times.split(",") if t.strip()] if args.times else None
+    written = render_run(Path(args.run_dir), Path(args.out), times=times, color=args.color,
+                         tables_dir=Path(args.tables) if args.tables else None,
+                         movie=args.movie, movie_frames=args.movie_frames,
+                         window_size=(args.width, args.height),
+                         crown_width_rm=args.crown_width_rm)
+    for path in written:
+        log.info("wrote %s", path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every sub-command."""
     parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0])
@@ -115,6 +146,32 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("scenes", nargs="*", help="scene names or YAML files")
     val.add_argument("--config", help="workflow config YAML (scenes, sweeps)")
     val.set_defaults(func=_cmd_validate)
+
+    vtk = sub.add_parser("vtk", help="ParaView time series of particles, contacts, crowns, walls")
+    vtk.add_argument("run_dir", help="run folder with run.json and the dumps")
+    vtk.add_argument("--out", required=True, help="VTK folder")
+    vtk.add_argument("--stride", type=int, default=1, help="write every k-th dump frame (1)")
+    vtk.add_argument("--ascii", action="store_true", help="XML ASCII instead of compressed binary")
+    vtk.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
+    vtk.add_argument("--allow-truncated", action="store_true",
+                     help="read only the complete frames of a truncated dump")
+    vtk.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    vtk.set_defaults(func=_cmd_vtk)
+
+    ren = sub.add_parser("render", help="off-screen PNG snapshots (particles, force chains, crowns)")
+    ren.add_argument("run_dir", help="run folder with run.json and the dumps")
+    ren.add_argument("--out", required=True, help="pictures folder")
+    ren.add_argument("--times", help="comma-separated times in s (default: first frame, KE peak "
+                                     "of crown 1, last frame)")
+    ren.add_argument("--color", choices=("speed", "ek"), default="speed",
+                     help="particle colour: speed [m/s] or kinetic energy [J] (log)")
+    ren.add_argument("--tables", help="tables folder (crowns.parquet) for the KE peak of crown 1")
+    ren.add_argument("--movie", choices=("gif",), help="also an animated GIF (Pillow)")
+    ren.add_argument("--movie-frames", type=int, default=60, help="GIF frames (60)")
+    ren.add_argument("--width", type=int, default=1200, help="image width in pixels (1200)")
+    ren.add_argument("--height", type=int, default=700, help="image height in pixels (700)")
+    ren.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
+    ren.set_defaults(func=_cmd_render)
     return parser
 
 

@@ -243,7 +243,8 @@ def touching_keys(s: FrameState) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- static geometry
 def sample_extent(ctx: RunContext) -> tuple[float, float, float, float]:
-    """(xmin, xmax, ymin, ymax) of the sample: grains of the release frame and the walls."""
+    """(xmin, xmax, ymin, ymax) of the sample: the active walls, else the grains' discs at
+    release; ymax is at least the impact point."""
     p = ctx.release.p if ctx.release is not None else None
     if p is not None and len(p):
         g = ~p.is_projectile
@@ -252,13 +253,13 @@ def sample_extent(ctx: RunContext) -> tuple[float, float, float, float]:
     else:
         xmin = xmax = ctx.impact.x
         ymin = ymax = ctx.impact.y
-    w = ctx.walls
+    w = ctx.walls  # active walls bound the sample (grains may overlap them slightly)
     if w.left is not None:
-        xmin = min(xmin, w.left)
+        xmin = w.left
     if w.right is not None:
-        xmax = max(xmax, w.right)
+        xmax = w.right
     if w.bottom is not None:
-        ymin = min(ymin, w.bottom)
+        ymin = w.bottom
     return xmin, xmax, ymin, max(ymax, ctx.impact.y)
 
 

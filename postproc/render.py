@@ -1,0 +1,262 @@
+"""Off-screen pictures of a run: particles, force chains, crowns and walls (pyvista).
+
+``postproc render RUN_DIR --out DIR [--times t1,t2,...] [--color speed|ek] [--tables DIR]
+[--movie gif]`` writes ``snapshot_<step>.png`` for each requested time (the nearest dump frame)
+and, with ``--movie gif``, ``movie.gif``.
+
+* Particles: flat discs of their true radius, coloured by speed [m/s] (linear, 0 .. the largest
+  grain speed of the pictures; the projectile saturates) or kinetic energy [J] (log, 6 decades
+  below the largest grain value); one colour range for all pictures of a call.
+* Force chains: one quad per touching contact from centre to centre, width 0.8 Rm x Fn / max Fn
+  of the pictured frames, coloured by Fn [N] (projectile contacts included).
+* Crown outlines (thin black, from :func:`postproc.vtk.crowns_polydata`) and walls (thick grey).
+* View from +z, parallel projection, axes in m, colour bars with units, a title with t and step.
+
+Default times: the first dump frame (before the impact), the KE peak of crown 1 (from
+``crowns.parquet`` of ``--tables``, else one particle-only pass over the frames) and the last
+frame. The GIF is assembled with Pillow (already a matplotlib dependency; imageio is not
+installed), from ``--movie-frames`` frames evenly spaced over the dump.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import tempfile
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from postproc.analysis.base import RunContext
+from postproc.geometry import crown_sum
+from postproc.io.dump import DumpReader
+from postproc.state import FrameState
+from postproc.vtk import (crowns_polydata, frame_states, sample_extent, walls_polydata)
+
+log = logging.getLogger(__name__)
+
+CHAIN_WIDTH_RM = 0.8  #: width of the strongest chain, in Rm
+BACKGROUND = "white"
+
+
+def _particle_cmap():
+    """matplotlib Blues without its near-white quarter: grains at rest stay visible."""
+    import matplotlib
+    from matplotlib.colors import ListedColormap
+
+    return ListedColormap(matplotlib.colormaps["Blues"](np.linspace(0.25, 1.0, 256)))
+
+
+def _atomic_png(image: np.ndarray, path: Path) -> Path:
+    from PIL import Image
+
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
+    os.close(fd)
+    Image.fromarray(image).save(tmp, optimize=True)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+    return path
+
+
+def chain_quads(s: FrameState, fn_max: float, width: float):
+    """pyvista.PolyData: one quad per touching contact, width ``width * Fn / fn_max``; cell ``fn``."""
+    import pyvista as pv
+
+    i, j = s.rows
+    m = len(s.c)
+    if m == 0:
+        return None
+    p = s.p
+    a = np.column_stack([p.x[i], p.y[i]])
+    b = np.column_stack([p.x[j], p.y[j]])
+    g = s.geometry
+    t = np.column_stack([-g["ny"], g["nx"]])
+    h = (0.5 * width * g["fn"] / fn_max)[:, None] * t
+    z = 1e-3 * width  # above the discs
+    corners = np.stack([a + h, b + h, b - h, a - h], axis=1).reshape(-1, 2)
+    pts = np.column_stack([corners, np.full(len(corners), z)])
+    faces = np.column_stack([np.full(m, 4), np.arange(4 * m).reshape(m, 4)]).ravel()
+    quads = pv.PolyData(pts, faces=faces)
+    quads.cell_data["fn"] = g["fn"]
+    return quads
+
+
+def disc_glyphs(s: FrameState, values: np.ndarray, name: str):
+    """Flat discs (radius 1 disc scaled by ``radius``) at the particle centres."""
+    import pyvista as pv
+
+    p = s.p
+    pts = pv.PolyData(np.column_stack([p.x, p.y, np.zeros(len(p))]))
+    pts.point_data["radius"] = p.radius
+    pts.point_data[name] = values
+    disc = pv.Disc(center=(0, 0, 0), inner=0.0, outer=1.0, normal=(0, 0, 1), r_res=1, c_res=32)
+    return pts.glyph(geom=disc, scale="radius", factor=1.0, orient=False)
+
+
+def _values(s: FrameState, color: str) -> np.ndarray:
+    if color == "speed":
+        return np.hypot(s.p.vx, s.p.vy)
+    tr, rot = s.ek_parts
+    return tr + rot
+
+
+def ke_peak_time_from_frames(ctx: RunContext, preader: DumpReader, crown: int = 1) -> float:
+    """Time [s] of the largest kinetic energy of ``crown`` (one particle-only pass)."""
+    best, best_t = -1.0, 0.0
+    for s in frame_states(ctx, preader, None, range(len(preader)), contacts=False):
+        tr, rot = s.ek_parts
+        ek = crown_sum(s.particle_crown, tr + rot, ctx.crowns.n)
+        if crown < ctx.crowns.n and ek[crown] > best:
+            best, best_t = float(ek[crown]), s.step * ctx.dt
+    return best_t
+
+
+def ke_peak_time_from_tables(tables_dir: Path, crown: int = 1) -> float:
+    """Time [s] of the largest ``ek`` of ``crown`` in crowns.parquet."""
+    import pandas as pd
+
+    df = pd.read_parquet(Path(tables_dir) / "crowns.parquet", columns=["time", "crown", "ek"])
+    df = df[df.crown == crown]
+    if df.empty:
+        raise ValueError(f"{tables_dir}/crowns.parquet has no crown {crown}")
+    return float(df.time.iloc[int(np.argmax(df.ek.to_numpy()))])
+
+
+class Scene:
+    """Static actors and colour ranges shared by all pictures of one call."""
+
+    def __init__(self, ctx: RunContext, color: str, vmax: float, fn_max: float,
+                 window_size: tuple[int, int]) -> None:
+        self.ctx = ctx
+        self.color = color
+        self.vmax = vmax
+        self.fn_max = fn_max
+        self.window_size = window_size
+        self.crowns = crowns_polydata(ctx)
+        self.walls = walls_polydata(ctx)
+        rm = float(ctx.params["RM"])
+        self.chain_width = CHAIN_WIDTH_RM * rm
+        xmin, xmax, ymin, ymax = sample_extent(ctx)
+        self.bounds = (xmin - rm, xmax + rm, ymin - rm, ymax + 4 * rm)
+
+    def image(self, s: FrameState) -> np.ndarray:
+        import pyvista as pv
+
+        pl = pv.Plotter(off_screen=True, window_size=list(self.window_size))
+        pl.set_background(BACKGROUND)
+        name = "speed [m/s]" if self.color == "speed" else "kinetic energy [J]"
+        vals = _values(s, self.color)
+        bar = dict(title=name, vertical=True, position_x=0.88, position_y=0.1, height=0.8,
+                   width=0.04, color="black", title_font_size=14, label_font_size=12,
+                   fmt="%.2g")
+        if self.color == "speed":
+            pl.add_mesh(disc_glyphs(s, vals, name), scalars=name, cmap=_particle_cmap(),
+                        clim=(0.0, self.vmax), scalar_bar_args=bar, lighting=False)
+        else:
+            floor = self.vmax * 1e-6
+            pl.add_mesh(disc_glyphs(s, np.maximum(vals, floor), name), scalars=name,
+                        cmap=_particle_cmap(), clim=(floor, self.vmax), log_scale=True,
+                        scalar_bar_args=bar, lighting=False)
+        quads = chain_quads(s, self.fn_max, self.chain_width)
+        if quads is not None:
+            fbar = dict(title="Fn [N]", vertical=True, position_x=0.02, position_y=0.1,
+                        height=0.8, width=0.04, color="black", title_font_size=14,
+                        label_font_size=12, fmt="%.2g")
+            pl.add_mesh(quads, scalars="fn", cmap="YlOrRd", clim=(0.0, self.fn_max),
+                        scalar_bar_args=fbar, lighting=False)
+        lift = np.array([0.0, 0.0, 2e-3 * self.chain_width])
+        if self.crowns.n_points:
+            pl.add_mesh(self.crowns.translate(lift), color="black", line_width=1.5,
+                        lighting=False)
+        if self.walls.n_points:
+            pl.add_mesh(self.walls.translate(lift), color="dimgray", line_width=5,
+                        lighting=False)
+        t = s.step * self.ctx.dt
+        pl.add_text(f"t = {t:.4f} s  (step {s.step})", position="upper_edge", font_size=12,
+                    color="black")
+        x0, x1, y0, y1 = self.bounds
+        pl.show_bounds(bounds=(x0, x1, y0, y1, 0.0, 0.0), xtitle="x [m]", ytitle="y [m]",
+                       show_zaxis=False, show_zlabels=False, color="black", location="front",
+                       font_size=10, ticks="outside", grid=False)
+        pl.view_xy()
+        pl.enable_parallel_projection()
+        pl.reset_camera(bounds=(x0, x1, y0, y1, 0.0, 0.0))
+        # fit the sample in the window with room for the two colour bars
+        aspect = self.window_size[0] / self.window_size[1]
+        half_h = 0.5 * (y1 - y0)
+        half_w = 0.5 * (x1 - x0)
+        pl.camera.parallel_scale = 1.12 * max(half_h, half_w / (0.72 * aspect))
+        img = pl.screenshot(return_img=True)
+        pl.close()
+        return img
+
+
+def _nearest(steps: np.ndarray, dt: float, times: Sequence[float]) -> list[int]:
+    t = steps * dt
+    return sorted({int(np.argmin(np.abs(t - x))) for x in times})
+
+
+def render_run(run_dir: Path, out_dir: Path, times: Sequence[float] | None = None,
+               color: str = "speed", tables_dir: Path | None = None, movie: str | None = None,
+               movie_frames: int = 60, window_size: tuple[int, int] = (1200, 700),
+               crown_width_rm: float = 6.0) -> list[Path]:
+    """Render snapshots (and an optional GIF) of a run; returns the written paths."""
+    import pyvista as pv
+
+    from postproc.pipeline import open_run
+
+    pv.OFF_SCREEN = True
+    if color not in ("speed", "ek"):
+        raise ValueError(f"color must be 'speed' or 'ek', got {color!r}")
+    ctx, preader, creader = open_run(Path(run_dir), crown_width_rm)
+    if preader is None:
+        raise FileNotFoundError(f"{run_dir}: no particles.dump")
+    steps = preader.steps
+    if times is None:
+        peak = (ke_peak_time_from_tables(tables_dir) if tables_dir is not None
+                else ke_peak_time_from_frames(ctx, preader))
+        times = [float(steps[0] * ctx.dt), peak, float(steps[-1] * ctx.dt)]
+        log.info("default times: first frame, KE peak of crown 1 (%.5f s), last frame", peak)
+    snap = _nearest(steps, ctx.dt, times)
+    movie_idx = (sorted(set(np.linspace(0, len(steps) - 1, max(2, movie_frames)).round()
+                            .astype(int).tolist())) if movie else [])
+    wanted = sorted(set(snap) | set(movie_idx))
+    # colour ranges from the snapshot frames (first pass, parsed once more for the pictures)
+    vmax, fn_max = 0.0, 0.0
+    for s in frame_states(ctx, preader, creader, snap):
+        g = s.is_grain
+        vals = _values(s, color)
+        vmax = max(vmax, float(vals[g].max()) if g.any() else 0.0)
+        if len(s.c):
+            fn_max = max(fn_max, float(s.geometry["fn"].max()))
+    scene = Scene(ctx, color, vmax or 1.0, fn_max or 1.0, window_size)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    frames = []
+    width = max(6, len(str(int(steps.max()))))
+    snap_set = set(snap)
+    for k, s in zip(wanted, frame_states(ctx, preader, creader, wanted)):
+        img = scene.image(s)
+        if k in snap_set:
+            written.append(_atomic_png(img, out_dir / f"snapshot_{int(s.step):0{width}d}.png"))
+        if k in movie_idx:
+            frames.append(img)
+    if movie == "gif" and frames:
+        written.append(_write_gif(frames, out_dir / "movie.gif"))
+    return written
+
+
+def _write_gif(frames: list[np.ndarray], path: Path, duration_ms: int = 100) -> Path:
+    from PIL import Image
+
+    imgs = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=128)
+            for f in frames]
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".gif", dir=path.parent)
+    os.close(fd)
+    imgs[0].save(tmp, save_all=True, append_images=imgs[1:], duration=duration_ms, loop=0,
+                 optimize=True)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+    return path
