@@ -12,9 +12,11 @@ and, with ``--movie gif``, ``movie.gif``.
 * Crown outlines (thin black, from :func:`postproc.vtk.crowns_polydata`) and walls (thick grey).
 * View from +z, parallel projection, axes in m, colour bars with units, a title with t and step.
 
-Default times: the first dump frame (before the impact), the KE peak of crown 1 (from
-``crowns.parquet`` of ``--tables``, else one particle-only pass over the frames) and the last
-frame. The GIF is assembled with Pillow (already a matplotlib dependency; imageio is not
+Default times: the first dump frame (before the impact), the KE peak of crown 1 within the
+propagation window (the first :data:`postproc.summary.PEAK_WINDOW` = 0.1 s, as
+``summary.json``'s ``ke_peak_time``: later maxima are ejecta and the projectile falling back;
+from ``crowns.parquet`` of ``--tables``, else one particle-only pass over those frames) and the
+last frame. The GIF is assembled with Pillow (already a matplotlib dependency; imageio is not
 installed), from ``--movie-frames`` frames evenly spaced over the dump.
 """
 
@@ -32,6 +34,7 @@ from postproc.analysis.base import RunContext
 from postproc.geometry import crown_sum
 from postproc.io.dump import DumpReader
 from postproc.state import FrameState
+from postproc.summary import PEAK_WINDOW
 from postproc.vtk import (crowns_polydata, frame_states, sample_extent, walls_polydata)
 
 log = logging.getLogger(__name__)
@@ -102,9 +105,11 @@ def _values(s: FrameState, color: str) -> np.ndarray:
 
 
 def ke_peak_time_from_frames(ctx: RunContext, preader: DumpReader, crown: int = 1) -> float:
-    """Time [s] of the largest kinetic energy of ``crown`` (one particle-only pass)."""
+    """Time [s] of the largest kinetic energy of ``crown`` within the first PEAK_WINDOW s (one
+    particle-only pass over those frames), as ``summary.json``'s ``ke_peak_time``."""
     best, best_t = -1.0, 0.0
-    for s in frame_states(ctx, preader, None, range(len(preader)), contacts=False):
+    early = np.flatnonzero(preader.steps * ctx.dt <= PEAK_WINDOW)
+    for s in frame_states(ctx, preader, None, early, contacts=False):
         tr, rot = s.ek_parts
         ek = crown_sum(s.particle_crown, tr + rot, ctx.crowns.n)
         if crown < ctx.crowns.n and ek[crown] > best:
@@ -113,11 +118,11 @@ def ke_peak_time_from_frames(ctx: RunContext, preader: DumpReader, crown: int = 
 
 
 def ke_peak_time_from_tables(tables_dir: Path, crown: int = 1) -> float:
-    """Time [s] of the largest ``ek`` of ``crown`` in crowns.parquet."""
+    """Time [s] of the largest ``ek`` of ``crown`` in crowns.parquet within PEAK_WINDOW."""
     import pandas as pd
 
     df = pd.read_parquet(Path(tables_dir) / "crowns.parquet", columns=["time", "crown", "ek"])
-    df = df[df.crown == crown]
+    df = df[(df.crown == crown) & (df.time <= PEAK_WINDOW)]
     if df.empty:
         raise ValueError(f"{tables_dir}/crowns.parquet has no crown {crown}")
     return float(df.time.iloc[int(np.argmax(df.ek.to_numpy()))])

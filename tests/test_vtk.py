@@ -360,3 +360,15 @@ def test_render_makes_non_blank_snapshots_and_a_gif(run, tmp_path):
     assert 2 <= len(written) <= 3
     assert written[0].name.endswith(f"{int(run['p'].steps[0]):06d}.png")
     assert written[-1].name.endswith(f"{int(run['p'].steps[-1]):06d}.png")
+
+
+def test_default_ke_peak_time_from_frames_equals_the_tables(run):
+    from postproc.pipeline import open_run
+    from postproc.render import ke_peak_time_from_frames, ke_peak_time_from_tables
+
+    ctx, preader, _ = open_run(run["run_dir"])
+    t = ke_peak_time_from_frames(ctx, preader)
+    assert t == ke_peak_time_from_tables(run["tables"])
+    summary = json.loads((run["tables"] / "summary.json").read_text())
+    assert t == summary["crowns"][1]["ke_peak_time"]
+    assert 0.0 < t < float(preader.steps[-1] * run["dt"])  # during the impact, not the release
