@@ -6,6 +6,7 @@ provenance RUN_DIR      write RUN_DIR/run.json after a successful LIGGGHTS run
 analyse RUN_DIR         one pass over the dumps -> crowns/sample/projectile tables + summary.json
 figures TABLES_DIR      the paper's figures from the tables
 checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
+collect --out CSV       one table of a sweep's summaries, swept keys as columns
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
 render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
@@ -62,6 +63,20 @@ def _cmd_checkpoint(args: argparse.Namespace) -> int:
 
     deck_args = prepare_run_dir(Path(args.run_dir), Path(args.fallback), args.key)
     print(" ".join(deck_args))
+    return 0
+
+
+def _cmd_collect(args: argparse.Namespace) -> int:
+    import json
+
+    from postproc.collect import collect
+
+    runs = []
+    for item in args.runs:
+        run_id, swept, summary = item.split("::")
+        runs.append((run_id, json.loads(swept), Path(summary)))
+    table = collect(runs, Path(args.out))
+    log.info("wrote %s: %d runs", args.out, len(table))
     return 0
 
 
@@ -141,6 +156,11 @@ def build_parser() -> argparse.ArgumentParser:
     ckp.add_argument("--fallback", required=True, help="deposit restart for a fresh start")
     ckp.add_argument("--key", default="", help="the other deck arguments; a resume needs the same")
     ckp.set_defaults(func=_cmd_checkpoint)
+
+    col = sub.add_parser("collect", help="collect sweep summaries into one CSV")
+    col.add_argument("runs", nargs="+", help="RUN_ID::SWEPT_JSON::SUMMARY_JSON for each run")
+    col.add_argument("--out", required=True, help="CSV file")
+    col.set_defaults(func=_cmd_collect)
 
     val = sub.add_parser("validate", help="validate scene files and a workflow config")
     val.add_argument("scenes", nargs="*", help="scene names or YAML files")

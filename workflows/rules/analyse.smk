@@ -28,3 +28,16 @@ rule figures:
         tables=input_dir,
     shell:
         "postproc figures {params.tables} --out {output} > {log} 2>&1"
+
+
+rule sweep_table:
+    input:
+        sweep_summaries,
+    output:
+        "results/{scene}/sweep/summary.csv",
+    log:
+        "results/{scene}/sweep/collect.log",
+    params:
+        runs=sweep_items,
+    shell:
+        "postproc collect {params.runs} --out {output} > {log} 2>&1"

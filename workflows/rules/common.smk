@@ -1,5 +1,6 @@
 # common.smk -- load and validate config and scenes before any rule runs; helpers that turn a
 # scene into deck -var arguments; final targets. The logic lives in postproc/scene.py (tested).
+import json
 import os
 import re
 import sys
@@ -48,9 +49,13 @@ RUN_PATTERN = "|".join(sorted(map(re.escape, RUNS), key=len, reverse=True)) if R
 DEP_PATTERN = "|".join(sorted(map(re.escape, DEPOSITS), key=len, reverse=True)) if DEPOSITS else "$^"
 
 
+SCENE_PATTERN = "|".join(sorted({re.escape(r.scene_name) for r in RUNS.values()})) or "$^"
+
+
 wildcard_constraints:
     run=RUN_PATTERN,
     dep=DEP_PATTERN,
+    scene=SCENE_PATTERN,
 
 
 def liggghts_command(wildcards, threads):
@@ -89,11 +94,31 @@ def analyses_arg(wildcards):
     return ",".join(table_analyses(RUNS[wildcards.run].scene))
 
 
+def swept_scenes():
+    return sorted({run.scene_name for run in RUNS.values() if run.swept})
+
+
+def sweep_summaries(wildcards):
+    return [f"results/{r.run_id}/tables/summary.json" for r in RUNS.values()
+            if r.scene_name == wildcards.scene and r.swept]
+
+
+def sweep_items(wildcards):
+    """RUN_ID::SWEPT_JSON::SUMMARY arguments of `postproc collect`, quoted for the shell."""
+    items = []
+    for run in RUNS.values():
+        if run.scene_name == wildcards.scene and run.swept:
+            swept = json.dumps(run.swept, separators=(",", ":"))
+            items.append(f"'{run.run_id}::{swept}::results/{run.run_id}/tables/summary.json'")
+    return " ".join(items)
+
+
 def final_targets():
-    """Tables of every run; figures only where the scene's analyses feed them."""
+    """Tables of every run; figures only where the scene's analyses feed them; sweep tables."""
     targets = []
     for run_id, run in RUNS.items():
         targets.append(f"results/{run_id}/tables/summary.json")
         if wants_figures(run.scene):
             targets.append(f"results/{run_id}/figures")
+    targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]
     return targets
