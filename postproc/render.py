@@ -6,7 +6,8 @@ and, with ``--movie gif``, ``movie.gif``.
 
 * Particles: flat discs of their true radius, coloured by speed [m/s] (linear, 0 .. the largest
   grain speed of the pictures; the projectile saturates) or kinetic energy [J] (log, 6 decades
-  below the largest grain value); one colour range for all pictures of a call.
+  below the largest grain value); one colour range for all pictures of a call, taken from the
+  snapshot frames (GIF frames use the same range).
 * Force chains: one quad per touching contact from centre to centre, width 0.8 Rm x Fn / max Fn
   of the pictured frames, coloured by Fn [N] (projectile contacts included).
 * Crown outlines (thin black, from :func:`postproc.vtk.crowns_polydata`) and walls (thick grey).
