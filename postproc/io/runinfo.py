@@ -115,6 +115,16 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
+def require_finished(run_dir: Path, phase: str) -> None:
+    """Refuse a run whose deck did not reach its last line (``DEPOSIT done`` / ``IMPACT done``)."""
+    marker = f"{phase.upper()} done"
+    log_path = Path(run_dir) / "log.liggghts"
+    text = log_path.read_text(errors="replace") if log_path.is_file() else ""
+    if marker not in text:
+        raise RunInfoError(f"{log_path}: no '{marker}' line: LIGGGHTS did not finish this run "
+                           "(see its ERROR line); run.json is not written")
+
+
 def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
                    extra: dict[str, Any] | None = None) -> Path:
     """Write ``run_dir/run.json`` from the deck's ``params.txt`` and ``log.liggghts``.
@@ -135,6 +145,7 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
     """
     run_dir = Path(run_dir)
     params, units, effects = parse_params(run_dir / "params.txt")
+    require_finished(run_dir, str(params.get("PHASE", "")))
     info: dict[str, Any] = {
         "phase": params.get("PHASE"),
         "dt": params.get("dt"),
