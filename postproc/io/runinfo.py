@@ -22,6 +22,7 @@ log = logging.getLogger(__name__)
 
 _PARAM = re.compile(r"^PARAM\s+(\S+)\s+(.*?)\s+\[([^\]]*)\]\s*$")
 _VERSION = re.compile(r"LIGGGHTS \(Version ([^,)]+)")
+_LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on (\d+) procs", re.M)
 
 
 class RunInfoError(RuntimeError):
@@ -125,6 +126,13 @@ def require_finished(run_dir: Path, phase: str) -> None:
                            "(see its ERROR line); run.json is not written")
 
 
+def loop_time(log_path: Path) -> tuple[float, int]:
+    """Total LIGGGHTS loop time [s] of all runs in a log and the number of MPI ranks."""
+    text = Path(log_path).read_text(errors="replace") if Path(log_path).is_file() else ""
+    loops = _LOOP.findall(text)
+    return sum(float(t) for t, _ in loops), max((int(n) for _, n in loops), default=0)
+
+
 def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
                    extra: dict[str, Any] | None = None) -> Path:
     """Write ``run_dir/run.json`` from the deck's ``params.txt`` and ``log.liggghts``.
@@ -157,6 +165,8 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
         "units": units,
         "files": sorted(p.name for p in run_dir.iterdir() if p.is_file() and p.name != "run.json"),
     }
+    info["wall_time_s"], info["mpi_ranks"] = loop_time(run_dir / "log.liggghts")
+    info["dump_bytes"] = sum(p.stat().st_size for p in run_dir.glob("*.dump") if p.name != "final.dump")
     if scene is not None:
         info["scene"] = scene
     if extra:

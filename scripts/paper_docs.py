@@ -1,0 +1,79 @@
+"""Copy the paper scene's figures into docs/ and write docs/paper_summary.md from its tables.
+
+    .venv/bin/python scripts/paper_docs.py [--run results/paper]
+
+Reads only results/<run>/figures/*.png, results/<run>/tables/summary.json and run.json: the
+README numbers come from the tables, never typed by hand (`make docs` runs everything).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+FIGURES = ("fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5a", "fig5b", "fig6a", "fig6b", "fig7a",
+           "fig7b", "energy_budget")
+
+
+def _fmt(value, spec: str = ".4g") -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
+    """Markdown of the headline numbers of one run."""
+    p, e, f = summary["projectile"], summary["energy"], summary["front"]
+    rm = float(run["params"]["RM"])
+    lines = [
+        f"Scene `{run.get('scene_name', '?')}`: {run['params']['n_grains']} grains, dt = {run['dt']:.3e} s, "
+        f"{run['params']['last_step']} steps ({run['params']['last_step'] * run['dt']:.2f} s), "
+        f"{run['liggghts_version']}, git {run['git_revision'][:10]}. {impact_log}",
+        "",
+        "| crown h (Rm) | KE peak time (ms) | KE peak (J) | openings (final) | openings stop (s) |",
+        "|---|---|---|---|---|",
+    ]
+    for c in summary["crowns"]:
+        lines.append(f"| {c['h'] / rm:.0f} | {_fmt(c.get('ke_peak_time', 0) * 1e3, '.2f')} | "
+                     f"{_fmt(c.get('ke_peak'), '.4g')} | {c.get('openings_final', 'n/a')} | "
+                     f"{_fmt(c.get('openings_stop_time'), '.2f')} |")
+    lines += [
+        "",
+        f"- Front speed (fit of KE-peak time against crown distance): **{_fmt(f.get('speed'), '.0f')} m/s**.",
+        f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, rebound at "
+        f"{_fmt(p['rebound_time'] * 1e3, '.1f')} ms with v = ({_fmt(p['v_out'][0], '.3f')}, "
+        f"{_fmt(p['v_out'][1], '.3f')}) m/s, normal restitution {_fmt(p['restitution_normal'], '.3f')}, "
+        f"energy restitution {_fmt(p['restitution_energy'], '.3f')}." if p.get("v_out") else
+        f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, no rebound in the run.",
+        f"- Energy: input {e['e_input']:.0f} J (projectile {e['e_projectile_release']:.0f} J, the rest strain "
+        f"energy stored in the deposit); friction work at the end {e['w_friction_final']:.0f} J; largest "
+        f"excess of the total over the input {100 * e['max_excess']:.2f} %; kinetic energy against "
+        f"LIGGGHTS's own total: {e['ke_check']:.1e} (relative).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--run", default="results/paper")
+    args = parser.parse_args()
+    run_dir = REPO / args.run
+    docs = REPO / "docs"
+    docs.mkdir(exist_ok=True)
+    for name in FIGURES:
+        src = run_dir / "figures" / f"{name}.png"
+        if src.is_file():
+            shutil.copyfile(src, docs / f"paper_{name}.png")
+    summary = json.loads((run_dir / "tables" / "summary.json").read_text())
+    run = json.loads((run_dir / "impact" / "run.json").read_text())
+    wall = run.get("wall_time_s")
+    note = f"Impact wall time {wall:.0f} s." if wall else ""
+    (docs / "paper_summary.md").write_text(summary_markdown(summary, run, note))
+    print((docs / "paper_summary.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
