@@ -2,23 +2,40 @@
 #   make demo   set up, then run the demo scene end to end (results/demo/)
 #   make test   set up, then run the test suite
 SNAKEMAKE := .venv/bin/snakemake
+PYTHON := .venv/bin/python
 CORES ?= 2
 
-.PHONY: setup demo paper test lint bench clean
+.PHONY: setup demo paper test lint bench accuracy docs clean
 setup:
 	@bash scripts/setup.sh
 
 demo: setup
-	$(SNAKEMAKE) --cores $(CORES)
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete
 
 paper: setup
-	$(SNAKEMAKE) --cores $(CORES) --config scenes=paper
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper
 
 test: setup
-	.venv/bin/python -m pytest $(PYTEST_ARGS)
+	$(PYTHON) -m pytest $(PYTEST_ARGS)
 
 lint: setup
 	$(SNAKEMAKE) --lint
+
+# performance figures -> docs/benchmarks.md (see postproc/bench.py)
+bench: setup
+	$(PYTHON) -m postproc.bench
+
+# accuracy against cost -> results/accuracy/, docs/accuracy.md (about an hour)
+accuracy: setup
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete accuracy --configfile workflows/config/accuracy.yaml
+
+# every generated document of docs/ and the README sections that quote them
+docs: setup
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper
+	$(PYTHON) scripts/paper_docs.py
+	$(PYTHON) scripts/scene_speedup.py
+	$(PYTHON) -m pytest -q tests/test_hard_cases.py && $(PYTHON) scripts/gen_hard_cases_table.py
+	$(PYTHON) scripts/gen_readme.py
 
 clean:
 	rm -rf results .snakemake

@@ -2,7 +2,8 @@
 #   snakemake --cores 2                          demo scene, end to end
 #   snakemake --cores 2 --config scenes=paper    the paper's 100 Rm x 50 Rm scene
 # Scenes: workflows/scenes/*.yaml; which to run and sweeps: workflows/config/default.yaml.
-# Data flow: scene -> deposit.lig -> impact.lig -> postproc analyse -> tables -> figures.
+# Data flow: scene -> deposit.lig -> impact.lig -> postproc analyse -> tables -> figures;
+#            impact dumps -> postproc vtk / render -> ParaView time series and pictures.
 
 configfile: "workflows/config/default.yaml"
 
@@ -10,6 +11,8 @@ configfile: "workflows/config/default.yaml"
 include: "workflows/rules/common.smk"
 include: "workflows/rules/simulate.smk"
 include: "workflows/rules/analyse.smk"
+include: "workflows/rules/accuracy.smk"
+include: "workflows/rules/vtk.smk"
 
 
 rule all:

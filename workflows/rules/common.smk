@@ -120,5 +120,7 @@ def final_targets():
         targets.append(f"results/{run_id}/tables/summary.json")
         if wants_figures(run.scene):
             targets.append(f"results/{run_id}/figures")
+        if "vtk" in run.scene["analyses"]:
+            targets += [f"results/{run_id}/vtk", f"results/{run_id}/render"]
     targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]
     return targets

@@ -42,4 +42,4 @@ numerics:
   ke_end: 0.0             # [J] end once the grains' KE falls below this (0: off)
   end_on_rebound: false   # end once the projectile has rebounded and left contact
   checkpoint_dt: 0.25     # [s]
-analyses: [energies, coordination, networks, events, projectile]
+analyses: [energies, coordination, networks, events, projectile, vtk]
