@@ -81,14 +81,18 @@ static int parse_field(const char *p, const char *end, double *out) {
         return 0;
     }
 slow: {
-        char tmp[128];
+        char small[128];
         size_t n = (size_t)(end - p);
-        if (n == 0 || n >= sizeof tmp) return -1;
+        if (n == 0) return -1;
+        char *tmp = n < sizeof small ? small : malloc(n + 1);  /* e.g. 1e300 written in full */
+        if (!tmp) return -1;
         memcpy(tmp, p, n);
         tmp[n] = '\0';
         char *stop;
         double v = strtod(tmp, &stop);
-        if (stop != tmp + n) return -1;
+        int ok = (stop == tmp + n);
+        if (tmp != small) free(tmp);
+        if (!ok) return -1;
         *out = v;
         return 0;
     }
@@ -131,6 +135,83 @@ static inline const char *fast_number(const char *s, const char *eol, double *ou
     return s;
 }
 
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && defined(__GNUC__)
+#define HAVE_SWAR 1
+/* SWAR (8 characters per 64-bit word) digit runs, little-endian only. */
+static const uint64_t POW10U[9] = {1u, 10u, 100u, 1000u, 10000u, 100000u, 1000000u, 10000000u, 100000000u};
+
+static inline uint64_t load8(const char *p) { uint64_t v; memcpy(&v, p, 8); return v; }
+
+/* number of leading ASCII digits among the 8 characters of v */
+static inline int digit_count8(uint64_t v) {
+    uint64_t t = (v & 0x0F0F0F0F0F0F0F0FULL) + 0x0606060606060606ULL;  /* no carry between bytes */
+    uint64_t bad = ((v & 0xF0F0F0F0F0F0F0F0ULL) ^ 0x3030303030303030ULL) | (t & 0xF0F0F0F0F0F0F0F0ULL);
+    return bad ? (__builtin_ctzll(bad) >> 3) : 8;
+}
+
+/* value of the k (1..8) leading digits of v */
+static inline uint64_t digits_value(uint64_t v, int k) {
+    v = (v & 0x0F0F0F0F0F0F0F0FULL) << (8 * (8 - k));
+    v = (v * 2561) >> 8;
+    v = ((v & 0x00FF00FF00FF00FFULL) * 6553601) >> 16;
+    return ((v & 0x0000FFFF0000FFFFULL) * 42949672960001ULL) >> 32;
+}
+
+/* Append the digit run at *s (at most 16 digits) to mant; NULL-safe: returns -1 if the run is
+ * longer than 16 digits or would exceed 19 significant digits in total. */
+static inline int digit_run(const char **s, uint64_t *mant, int *ndig) {
+    int total = 0;
+    for (int part = 0; part < 2; part++) {
+        uint64_t w = load8(*s);
+        int k = digit_count8(w);
+        if (k == 0) return total;
+        if (*ndig + k > 19) return -1;
+        *mant = *mant * POW10U[k] + digits_value(w, k);
+        *ndig += k;
+        *s += k;
+        total += k;
+        if (k < 8) return total;
+    }
+    return (digit_count8(load8(*s)) == 0) ? total : -1;
+}
+
+/* As fast_number, 8 digits at a time; needs 40 readable bytes from s. */
+static inline const char *swar_number(const char *s, double *out) {
+    int neg = (*s == '-');
+    s += neg | (*s == '+');
+    uint64_t mant = 0;
+    int ndig = 0, exp10 = 0;
+    int k = digit_run(&s, &mant, &ndig);
+    if (k < 0) return NULL;
+    int any = k;
+    if (*s == '.') {
+        s++;
+        k = digit_run(&s, &mant, &ndig);
+        if (k < 0) return NULL;
+        exp10 -= k;
+        any += k;
+    }
+    if (!any) return NULL;
+    if ((*s | 0x20) == 'e') {
+        s++;
+        int eneg = 0, e = 0, edig = 0;
+        if (*s == '-' || *s == '+') { eneg = (*s == '-'); s++; }
+        while ((unsigned)(*s - '0') < 10u && edig < 6) { e = e * 10 + (*s - '0'); edig++; s++; }
+        if (!edig) return NULL;
+        exp10 += eneg ? -e : e;
+    }
+    if (!is_sep(*s) && *s != '\n') return NULL;
+    double v;
+    if (mant == 0) v = 0.0;
+    else if (mant <= (1ULL << 53) && exp10 >= -22 && exp10 <= 22) {
+        v = (double)mant;  /* exact */
+        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
+    } else return NULL;
+    *out = neg ? -v : v;
+    return s;
+}
+#endif
+
 static PyObject *parse_into(PyObject *self, PyObject *args) {
     Py_buffer in, out;
     Py_ssize_t ncol;
@@ -158,7 +239,11 @@ static PyObject *parse_into(PyObject *self, PyObject *args) {
         for (; c < ncol; c++) {
             while (q < end && is_sep(*q)) q++;
             if (q == end || *q == '\n') break;
+#ifdef HAVE_SWAR
+            const char *e = (end - q >= 40) ? swar_number(q, r + c) : fast_number(q, end, r + c);
+#else
             const char *e = fast_number(q, end, r + c);
+#endif
             if (e == NULL) {  /* general path: the token up to the next separator */
                 const char *f = q;
                 while (q < end && !is_sep(*q) && *q != '\n') q++;

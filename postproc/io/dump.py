@@ -286,7 +286,11 @@ class DumpReader:
             if self.parser == "fast":
                 data, n_nan = self._parse_fast(view[:got], ncol, header)
             else:
-                data = self._parse(bytes(view[:got]), ncol)
+                try:
+                    data = self._parse(bytes(view[:got]), ncol)
+                except ValueError as exc:
+                    raise DumpError(f"{self.path}: step {header.step}: expected {header.count} "
+                                    f"rows of {ncol} values: {exc}") from None
                 n_nan = int(np.isnan(data).sum())
         if data.shape[0] != header.count or n_nan:
             raise DumpError(f"{self.path}: step {header.step}: expected {header.count} rows of "
