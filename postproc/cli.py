@@ -10,6 +10,7 @@ collect --out CSV       one table of a sweep's summaries, swept keys as columns
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
 render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
+bench [--quick]         performance benchmark -> docs/benchmarks.md/.json (postproc/bench.py)
 """
 
 from __future__ import annotations
@@ -122,6 +123,12 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from postproc.bench import run
+
+    return run(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every sub-command."""
     parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0])
@@ -192,6 +199,12 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--height", type=int, default=700, help="image height in pixels (700)")
     ren.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
     ren.set_defaults(func=_cmd_render)
+
+    from postproc.bench import add_arguments as bench_arguments
+
+    ben = sub.add_parser("bench", help="performance benchmark -> docs/benchmarks.md/.json")
+    bench_arguments(ben)
+    ben.set_defaults(func=_cmd_bench)
     return parser
 
 
