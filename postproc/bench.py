@@ -42,8 +42,6 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parents[1]
 PAPER_RUN = REPO / "results" / "paper" / "impact"
 PAPER_DEPOSIT = REPO / "results" / "paper" / "deposit" / "deposit.restart"
@@ -109,6 +107,7 @@ def read_all(path: Path, columns, parser: str) -> int:
 def pandas_one_shot(path: Path, ncol: int) -> int:
     """The whole file in one read_csv (header lines dropped): pandas without per-frame cost.
     Holds the whole dump in memory: a speed reference only, not a usable reader."""
+    import numpy as np
     import pandas as pd
 
     df = pd.read_csv(path, sep=" ", header=None, comment="I", names=list(range(ncol + 1)),
@@ -165,6 +164,8 @@ def stage_profile(run: Path) -> dict[str, float]:
     from postproc.frames import iter_frames
     from postproc.pipeline import ANALYSES, open_run
     from postproc.state import FrameState
+
+    import numpy as np
 
     prof: dict[str, float] = {}
     t = time.perf_counter()
@@ -239,7 +240,9 @@ def bench_end_to_end(run: Path, repeats: int, label: str, pandas_repeats: int | 
 
 
 # ------------------------------------------------------------------ synthetic dumps
-def _format_rows(data: np.ndarray, fmt: str) -> bytes:
+def _format_rows(data, fmt: str) -> bytes:
+    import numpy as np
+
     buf = io.BytesIO()
     np.savetxt(buf, data, fmt=fmt.split(" "), delimiter=" ", newline=" \n")
     return buf.getvalue()
@@ -259,6 +262,8 @@ def write_synthetic(src: Path, dst: Path, tiles: int, target_bytes: float, n_sou
     ``target_bytes`` of dumps: ``tiles`` copies of paper frames side by side, cycled."""
     from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
     from postproc.io.dump import DumpReader
+
+    import numpy as np
 
     t0 = time.perf_counter()
     dst.mkdir(parents=True, exist_ok=True)
