@@ -1,0 +1,25 @@
+# Accuracy-cost study (issue 6): what each numerical choice costs in time and in error.
+#   .venv/bin/snakemake --cores 2 accuracy --configfile workflows/config/accuracy.yaml
+# Every variant is the paper impact (100 Rm x 50 Rm, ~1250 grains, 20 m/s) for t_end = 0.5 s
+# (not the paper's 3 s, to keep the study ~30 min on 2 cores; the KE peaks and the front are
+# over by 0.1 s, the event counts and their stop time are those of the first 0.5 s).
+# One family is varied at a time, the others stay at `defaults`. The reference of a family is
+# its finest member (smallest dt fraction, densest dumps, stiffest = real G, largest sample),
+# the others at defaults: each family's error is then that family's alone.
+accuracy:
+  scene: paper
+  out: results/accuracy
+  t_end: 0.5
+  # the Hertz bound (0.05 t_H) would cap dt at ~0.17 t_R and make dt_fraction 0.2 and 0.35
+  # equal to it; lifted so that dt_fraction alone sets dt (each variant's dt is in the table)
+  dt_hertz_fraction: 0.2
+  defaults: {dt_fraction: 0.1, dump_every: 100, g_scale: 1, size_rm: [100, 50]}
+  families:
+    dt_fraction: [0.025, 0.05, 0.1, 0.2, 0.35]
+    dump_every: [10, 50, 100, 500, 2000]
+    g_scale: [1, 0.1, 0.01]          # shear modulus x1, /10, /100 for deposit and impact
+    size_rm: [[100, 50], [60, 30], [40, 20]]
+  min_crown_grains: 20   # crowns with fewer grains are left out of the per-crown errors
+  min_count: 100         # event counts: only crowns whose reference count is >= 100
+  tolerance: 0.02
+  docs: true

@@ -1,0 +1,130 @@
+# accuracy.smk -- the accuracy-cost study (issue 6): variants of one impact against a reference,
+# one family at a time; errors and costs in <out>/accuracy.{csv,md} and pareto.png.
+#   .venv/bin/snakemake --cores 2 accuracy --configfile workflows/config/accuracy.yaml
+# The planning (variants, references, deck variables) is postproc/accuracy.py (tested).
+# Timed jobs (impact, analyse) take both cores, so they run one at a time and their
+# benchmark files are not skewed by a second job of this study (the machine may still be shared).
+
+from postproc.accuracy import load_study
+
+
+def _load_study(cfg):
+    if "accuracy" not in cfg:
+        return None
+    try:
+        return load_study(cfg, "accuracy config (--configfile)")
+    except SceneError as exc:
+        sys.stderr.write(f"Error in the workflow input: {exc}\n")
+        sys.exit(1)
+
+
+ACC = _load_study(config)
+ACC_OUT = ACC.out if ACC else "results/accuracy"
+ACC_KEYS = "|".join(map(re.escape, ACC.run_keys)) if ACC else "$^"
+ACC_DEPS = "|".join(map(re.escape, ACC.deposit_keys)) if ACC else "$^"
+
+
+def _acc_report_outputs():
+    outs = [f"{ACC_OUT}/accuracy.csv", f"{ACC_OUT}/accuracy.md", f"{ACC_OUT}/pareto.png"]
+    if ACC and ACC.docs:
+        outs += ["docs/accuracy.md", "docs/accuracy_pareto.png"]
+    return outs
+
+
+rule accuracy_deposit:
+    input:
+        decks=DECK_FILES,
+    output:
+        restart=f"{ACC_OUT}/deposits/{{accdep}}/deposit.restart",
+        run=f"{ACC_OUT}/deposits/{{accdep}}/run.json",
+    log:
+        f"{ACC_OUT}/deposits/{{accdep}}/liggghts.log",
+    benchmark:
+        f"{ACC_OUT}/deposits/{{accdep}}/benchmark.tsv"
+    wildcard_constraints:
+        accdep=ACC_DEPS,
+    params:
+        out=output_dir,
+        vars=lambda wc: var_args(ACC.deposit_vars(wc.accdep)),
+    threads: 2
+    shell:
+        "stdbuf -o0 -e0 liggghts -echo none -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
+        " && postproc provenance {params.out} --scene-name accuracy/{wildcards.accdep} >> {log} 2>&1"
+
+
+rule accuracy_impact:
+    input:
+        restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.manifest()['deposits'][wc.acckey]}/deposit.restart",
+        decks=DECK_FILES,
+    output:
+        run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
+    log:
+        f"{ACC_OUT}/runs/{{acckey}}/impact/liggghts.log",
+    benchmark:
+        f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv"
+    wildcard_constraints:
+        acckey=ACC_KEYS,
+    params:
+        out=output_dir,
+        vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
+    threads: 2
+    shell:
+        "rm -f {params.out}/*.dump {params.out}/projectile.txt;"
+        " stdbuf -o0 -e0 liggghts -echo none -in decks/impact.lig -var OUT {params.out}"
+        " -var DEPOSIT {input.restart} {params.vars} > {log} 2>&1"
+        " && postproc provenance {params.out} --scene-name accuracy/{wildcards.acckey} >> {log} 2>&1"
+
+
+rule accuracy_analyse:
+    input:
+        run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
+    output:
+        summary=f"{ACC_OUT}/runs/{{acckey}}/tables/summary.json",
+    log:
+        f"{ACC_OUT}/runs/{{acckey}}/tables/analyse.log",
+    benchmark:
+        f"{ACC_OUT}/runs/{{acckey}}/benchmark_analyse.tsv"
+    wildcard_constraints:
+        acckey=ACC_KEYS,
+    params:
+        run_dir=input_dir,
+        out=output_dir,
+        analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
+    threads: 2
+    shell:
+        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses} -q > {log} 2>&1"
+
+
+rule accuracy_manifest:
+    output:
+        f"{ACC_OUT}/manifest.json",
+    params:
+        # the manifest is rewritten when the study changes
+        text=lambda wc: json.dumps(ACC.manifest(), indent=1, sort_keys=True),
+    run:
+        from postproc.io.runinfo import atomic_write_text
+
+        atomic_write_text(Path(output[0]), params.text + "\n")
+
+
+rule accuracy_report:
+    input:
+        manifest=f"{ACC_OUT}/manifest.json",
+        summaries=lambda wc: [f"{ACC_OUT}/runs/{k}/tables/summary.json" for k in ACC.run_keys],
+    output:
+        _acc_report_outputs(),
+    log:
+        f"{ACC_OUT}/report.log",
+    params:
+        docs="--docs docs" if ACC and ACC.docs else "",
+    shell:
+        "postproc accuracy {input.manifest} --out {ACC_OUT} {params.docs} > {log} 2>&1"
+
+
+rule accuracy:
+    input:
+        _acc_report_outputs() if ACC else [],
+    run:
+        if ACC is None:
+            raise ValueError("the accuracy target needs an accuracy config: "
+                             "--configfile workflows/config/accuracy.yaml")
