@@ -124,9 +124,9 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from postproc.bench import run
+    from postproc.bench import main as bench_main  # imported only here: keeps other commands fast
 
-    return run(args)
+    return bench_main(args.bench_args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -200,10 +200,10 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
     ren.set_defaults(func=_cmd_render)
 
-    from postproc.bench import add_arguments as bench_arguments
-
-    ben = sub.add_parser("bench", help="performance benchmark -> docs/benchmarks.md/.json")
-    bench_arguments(ben)
+    ben = sub.add_parser("bench", add_help=False,
+                         help="performance benchmark -> docs/benchmarks.md/.json "
+                              "(`postproc bench --help` for its options)")
+    ben.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of postproc/bench.py")
     ben.set_defaults(func=_cmd_bench)
     return parser
 
