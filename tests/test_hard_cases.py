@@ -504,9 +504,12 @@ def test_h7_run_bypassing_the_guard_is_a_failed_run(deposit, tmp_path, hard_case
     # the workflow writes run.json only after a successful run: analyse refuses the folder
     res = _cli("analyse", out, "--out", tmp_path / "t1", "-q")
     assert res.returncode == 2 and "run.json" in res.stderr and not (tmp_path / "t1").exists()
-    # forced (run.json written by hand on the partial dumps): the stability check refuses it
+    # provenance refuses to mark it complete: its log lacks the deck's final line
+    res = _cli("provenance", out)
+    assert res.returncode == 2 and "did not finish" in res.stderr and not (out / "run.json").exists()
+    # forced (run.json written on the partial dumps anyway): the stability check refuses it
     # in one line naming the run and the step, and writes no table
-    write_run_json(out)
+    write_run_json(out, check_finished=False)
     res = _cli("analyse", out, "--out", tmp_path / "t2", "-q")
     msg = [line for line in res.stderr.splitlines() if not line.startswith(("INFO", "WARNING"))]
     hard_cases("H7", "analyse of the forced blown-up run: exit code", "2", res.returncode,

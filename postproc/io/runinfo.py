@@ -134,7 +134,7 @@ def loop_time(log_path: Path) -> tuple[float, int]:
 
 
 def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
-                   extra: dict[str, Any] | None = None) -> Path:
+                   extra: dict[str, Any] | None = None, check_finished: bool = True) -> Path:
     """Write ``run_dir/run.json`` from the deck's ``params.txt`` and ``log.liggghts``.
 
     Parameters
@@ -145,6 +145,9 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
         The validated scene the run came from.
     extra : dict, optional
         More keys to record (e.g. wall time, command line).
+    check_finished : bool
+        Refuse a run whose log lacks the deck's final line (tests of the stability check
+        switch it off to force a broken run through).
 
     Returns
     -------
@@ -153,7 +156,8 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
     """
     run_dir = Path(run_dir)
     params, units, effects = parse_params(run_dir / "params.txt")
-    require_finished(run_dir, str(params.get("PHASE", "")))
+    if check_finished:
+        require_finished(run_dir, str(params.get("PHASE", "")))
     info: dict[str, Any] = {
         "phase": params.get("PHASE"),
         "dt": params.get("dt"),
