@@ -200,7 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
     ren.set_defaults(func=_cmd_render)
 
-    ben = sub.add_parser("bench", add_help=False,
+    ben = sub.add_parser("bench", add_help=False, prefix_chars="+",
                          help="performance benchmark -> docs/benchmarks.md/.json "
                               "(`postproc bench --help` for its options)")
     ben.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of postproc/bench.py")
