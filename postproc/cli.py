@@ -11,6 +11,7 @@ validate [SCENE ...]    check scene files (and a config) as the workflow does, b
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
 render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
 bench [--quick]         performance benchmark -> docs/benchmarks.md/.json (postproc/bench.py)
+accuracy MANIFEST       accuracy-cost study -> accuracy.csv/.md, pareto.png (postproc/accuracy.py)
 """
 
 from __future__ import annotations
@@ -129,6 +130,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return bench_main(args.bench_args)
 
 
+def _cmd_accuracy(args: argparse.Namespace) -> int:
+    from postproc.accuracy import write_report
+
+    written = write_report(Path(args.manifest), Path(args.out), Path(args.docs) if args.docs else None)
+    for path in written.values():
+        log.info("wrote %s", path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every sub-command."""
     parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0])
@@ -205,6 +215,12 @@ def build_parser() -> argparse.ArgumentParser:
                               "(`postproc bench --help` for its options)")
     ben.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of postproc/bench.py")
     ben.set_defaults(func=_cmd_bench)
+
+    acc = sub.add_parser("accuracy", help="accuracy-cost study: errors vs reference and costs of each variant")
+    acc.add_argument("manifest", help="manifest.json written by workflows/rules/accuracy.smk")
+    acc.add_argument("--out", required=True, help="folder of accuracy.csv, accuracy.md, pareto.png")
+    acc.add_argument("--docs", help="also write DOCS/accuracy.md and DOCS/accuracy_pareto.png")
+    acc.set_defaults(func=_cmd_accuracy)
     return parser
 
 
