@@ -188,7 +188,7 @@ def _percent(rows: pd.DataFrame, col: str) -> np.ndarray:
 
 
 def _budget(t: Tables) -> plt.Figure:
-    """Stacked energy terms vs time; their sum is e_input - ep_gravity."""
+    """Stacked energy terms vs time; their sum is e_input + e_spring_source - ep_gravity."""
     d = t.sample.sort_values("time")
     fig, ax = _axes("Energy budget (whole sample)", "energy (J)")
     terms = [("ek_projectile", "E_k projectile"), ("ek_material", "E_k material"),
@@ -197,5 +197,8 @@ def _budget(t: Tables) -> plt.Figure:
                  labels=[lab for _, lab in terms], alpha=0.8)
     ax.plot(d["time"], d["ep_gravity"], color="k", lw=1.0, label="E_p gravity (change)")
     ax.plot(d["time"], d["e_input"], color="k", ls="--", lw=1.0, label="E_input")
+    if "e_spring_source" in d.columns:
+        ax.plot(d["time"], d["e_input"] + d["e_spring_source"], color="k", ls=":", lw=1.0,
+                label="E_input + S (tangential spring source)")
     ax.legend(fontsize=8, loc="center right")
     return fig

@@ -7,15 +7,18 @@ looks at the whole-sample energy budget and refuses the run when
 
 * any energy is NaN or infinite (a blown-up state), or
 * grains are lost (``n_particles`` below its release value), or
-* the total energy exceeds the input, max (e_total - e_input) / e_input, by more than
-  :data:`ENERGY_EXCESS_MAX`.
+* the total energy exceeds the input plus the tangential spring's source,
+  max (e_total - e_input - e_spring_source) / e_input, by more than :data:`ENERGY_EXCESS_MAX`
+  (without an ``e_spring_source`` column, S = 0).
 
-Why 5 %: physically e_total <= e_input (friction only dissipates). A stable run still shows
-a small excess: LIGGGHTS's incremental tangential spring is not a potential (its stiffness
-grows with the overlap), which creates up to ~2 % of e_input in a frictional bed, independent
-of dt (tests/test_hard_cases.py, H2/H4/H5 and docs/hard_cases.md), plus the integration error
-(~2e-4 at the default dt). A blown-up run exceeds the input by orders of magnitude within a
-few dump frames (H7: x 5e5 at DT_FRAC 2). 5 % separates the two with margin on both sides.
+Why 5 %: physically e_total <= e_input + S (friction only dissipates; S is the energy
+LIGGGHTS's incremental tangential spring injects when its stiffness changes at fixed shear
+displacement, ~2 % of e_input in a frictional bed, see :mod:`postproc.analysis.energies`).
+A stable run still shows a small corrected excess: the integration error (~2e-4 at the
+default dt) and the between-frame quadrature error of S, which at a coarse dump interval can
+miss up to the whole of S (~2 %; tests/test_hard_cases.py H4 and docs/hard_cases.md). A
+blown-up run exceeds the input by orders of magnitude within a few dump frames (H7: x 5e5 at
+DT_FRAC 2). 5 % separates the two with margin on both sides.
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-#: Largest accepted max (e_total - e_input) / e_input of a run (see the module docstring).
+#: Largest accepted max (e_total - e_input - e_spring_source) / e_input of a run (see the
+#: module docstring).
 ENERGY_EXCESS_MAX = 0.05
 
 _FINITE_COLUMNS = ("ek_material", "ek_projectile", "es", "ep_gravity", "e_total", "e_input")
@@ -50,7 +54,7 @@ def check_sample_table(sdf: pd.DataFrame, run_dir: Path | str,
     run_dir : path
         Named in the message.
     excess_max : float
-        Largest accepted (e_total - e_input) / e_input.
+        Largest accepted (e_total - e_input - e_spring_source) / e_input.
     """
     if len(sdf) == 0:
         return
@@ -69,12 +73,15 @@ def check_sample_table(sdf: pd.DataFrame, run_dir: Path | str,
             found.append((k, f"{int(n[0] - n[k])} grain(s) lost"))
     if "e_total" in sdf.columns and "e_input" in sdf.columns:
         e_in = sdf["e_input"].to_numpy(dtype=float)
+        spring = (sdf["e_spring_source"].to_numpy(dtype=float) if "e_spring_source" in sdf.columns
+                  else 0.0)
         with np.errstate(invalid="ignore", divide="ignore"):
-            excess = (sdf["e_total"].to_numpy(dtype=float) - e_in) / np.abs(e_in)
+            excess = (sdf["e_total"].to_numpy(dtype=float) - e_in - spring) / np.abs(e_in)
         over = excess > excess_max
         if over.any():
             k = int(np.flatnonzero(over)[0])
-            found.append((k, f"total energy exceeds the input by {100 * excess[k]:.3g} % "
+            found.append((k, f"total energy exceeds the input (+ spring source) by "
+                             f"{100 * excess[k]:.3g} % "
                              f"(limit {100 * excess_max:g} %, max {100 * np.nanmax(excess):.3g} %)"))
     if found:
         k, what = min(found)

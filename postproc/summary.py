@@ -15,8 +15,12 @@
   velocity if none); ``v_out``: velocity at the first later frame where it has no contact and
   moves up (vy > 0), None if it never leaves; ``restitution_normal`` = -vy_out / vy_in;
   ``restitution_energy`` = ek_out / ek_in.
-* ``energy``: ``max_excess`` = max (e_total - e_input) / e_input (<= 0 physically when
-  friction is the only dissipation: positive values are integration error);
+* ``energy``: ``max_excess`` = max (e_total - e_input - e_spring_source) / e_input (<= 0
+  physically when friction is the only dissipation and S = e_spring_source, the energy the
+  tangential spring's stiffness change injects, is accounted for: positive values are
+  integration error and the between-frame quadrature error of S); ``max_excess_uncorrected`` =
+  max (e_total - e_input) / e_input (informative: ~1.8 % in a frictional bed);
+  ``spring_source_max`` = max |e_spring_source| / e_input (the size of S);
   ``closure_error`` = max |e_total - e_input| / e_input, an independent check available only
   for frictionless runs (FRICTION == 0, DAMPING == 0) where w_friction must vanish; otherwise
   None (w_friction is defined as the residual, so e_total + w_friction = e_input holds by
@@ -124,9 +128,13 @@ def _projectile_summary(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int
 def _energy_summary(sdf: pd.DataFrame, params: Mapping[str, Any]) -> dict[str, Any]:
     e_in = sdf["e_input"].to_numpy()
     rel = (sdf["e_total"].to_numpy() - e_in) / e_in
+    spring = (sdf["e_spring_source"].to_numpy() if "e_spring_source" in sdf.columns
+              else np.zeros(len(sdf)))
     out: dict[str, Any] = {"e_input": float(e_in[0]),
                            "e_projectile_release": float(sdf["e_projectile_release"].iloc[0]),
-                           "max_excess": float(rel.max()),
+                           "max_excess": float((rel - spring / e_in).max()),
+                           "max_excess_uncorrected": float(rel.max()),
+                           "spring_source_max": float(np.abs(spring / e_in).max()),
                            "w_friction_final": float(sdf["w_friction"].iloc[-1])}
     frictionless = int(params.get("FRICTION", 1)) == 0 and int(params.get("DAMPING", 0)) == 0
     out["closure_error"] = float(np.abs(rel).max()) if frictionless else None

@@ -69,7 +69,9 @@ COLUMN_DOCS: dict[str, dict[str, tuple[str, str]]] = {
         "e_total": ("J", "ek_material + ek_projectile + es + ep_gravity"),
         "e_input": ("J", "e_total at release: projectile energy + energy stored in the deposit"),
         "e_projectile_release": ("J", "projectile kinetic energy at release (1/2 m V^2 + spin)"),
-        "w_friction": ("J", "e_input - e_total: energy dissipated by friction"),
+        "e_spring_source": ("J", "cumulative energy injected by the tangential spring's stiffness "
+                                 "change, sum 1/2 |xi|^2 dkt between dump frames (trapezoid)"),
+        "w_friction": ("J", "e_input + e_spring_source - e_total: energy dissipated by friction"),
         "mean_fn": ("N", "mean normal force of the grain-grain contacts"),
         "n_contacts": ("-", "grain-grain contacts"),
         "n_strong": ("-", "strong grain-grain contacts"),

@@ -22,9 +22,23 @@ Whole sample (one value per frame):
   plus the strain energy already stored in the settled deposit (and its residual kinetic
   energy). The deposit's stored energy is included because it can be released during the
   impact; it is reported separately so the projectile input alone is also available;
-* ``w_friction`` = e_input - e_total: the energy dissipated by friction (the only dissipation
-  of the impact decks). It is >= 0 up to integration error; a frictionless run gives an
-  independent closure check (``w_friction`` ~ 0), see :mod:`postproc.summary`.
+* ``e_spring_source`` = S, the energy the contact model itself injects: LIGGGHTS's tangential
+  spring stores a shear displacement xi and sets Ft = kt(delta) xi, kt = 8 G* sqrt(R* delta)
+  recomputed every step, so its energy 1/2 kt |xi|^2 = Ft^2/(2 kt) changes by
+  dS = 1/2 |xi|^2 dkt when the overlap changes at fixed xi, without work of any contact force.
+  S(t) is the sum over the intervals between consecutive dump frames of
+  1/4 (|xi_a|^2 + |xi_b|^2) (kt_b - kt_a) (trapezoid in kt) over every contact present at
+  either end: grain-grain, projectile and wall contacts. A contact absent at one end enters
+  with xi = 0 and kt = 0 there: it starts at delta = 0 with xi = 0, and it opens through
+  delta -> 0 where the Coulomb cap forces |xi| <= mu Fn / kt ~ delta -> 0. xi is the dumped
+  shear history (|xi| = Ft/kt to the dump's 6 digits: zero damping, the cap rescales xi) for
+  particle contacts, and Ft/kt for walls (their history is not dumped). S is integrated
+  between frames, so its accuracy depends on the dump interval (docs/hard_cases.md, H4).
+* ``w_friction`` = e_input + e_spring_source - e_total: the energy dissipated by friction
+  (the only dissipation of the impact decks; the Coulomb cap removes spring energy), by
+  difference, with the model's source. It is >= 0 and non-decreasing up to integration
+  error; a frictionless run gives an independent closure check (``w_friction`` ~ 0, S = 0),
+  see :mod:`postproc.summary`.
 * ``ke_liggghts``: ke_trans + ke_rot of projectile.txt at the same step (LIGGGHTS's own total
   over all particles; NaN where absent, e.g. step 0), a cross-check of
   ek_material + ek_projectile.
@@ -51,6 +65,58 @@ def kinetic_energy_total(state: FrameState) -> float:
     return float(tr.sum() + rot.sum())
 
 
+def _sorted(keys: np.ndarray, *values: np.ndarray) -> tuple[np.ndarray, ...]:
+    order = np.argsort(keys, kind="stable")
+    return (keys[order],) + tuple(v[order] for v in values)
+
+
+def spring_source_step(prev_keys: np.ndarray, prev_xi2: np.ndarray, prev_kt: np.ndarray,
+                       keys: np.ndarray, xi2: np.ndarray, kt: np.ndarray) -> float:
+    """Tangential-spring source 1/2 int |xi|^2 dkt between two frames, J (trapezoid in kt).
+
+    Parameters
+    ----------
+    prev_keys, keys : numpy.ndarray
+        Sorted unique int64 contact keys at frames a and b, shapes ``(m_a,)``, ``(m_b,)``.
+    prev_xi2, xi2 : numpy.ndarray
+        |xi|^2 (m^2) aligned with the keys.
+    prev_kt, kt : numpy.ndarray
+        Tangential stiffness kt (N/m) aligned with the keys.
+
+    Contacts present at both frames give 1/4 (|xi_a|^2 + |xi_b|^2)(kt_b - kt_a); a contact
+    present at one frame only has xi = 0, kt = 0 at the other (see the module docstring).
+    """
+    pos = np.searchsorted(keys, prev_keys)
+    hit = pos < keys.size
+    hit[hit] = keys[pos[hit]] == prev_keys[hit]
+    ia = np.flatnonzero(hit)
+    ib = pos[ia]
+    both = 0.25 * float(((prev_xi2[ia] + xi2[ib]) * (kt[ib] - prev_kt[ia])).sum())
+    new = np.ones(keys.size, bool)
+    new[ib] = False
+    appeared = 0.25 * float((xi2[new] * kt[new]).sum())
+    vanished = 0.25 * float((prev_xi2[~hit] * prev_kt[~hit]).sum())
+    return both + appeared - vanished
+
+
+def spring_state(state: FrameState) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """(keys, |xi|^2, kt) of the particle contacts and of the wall contacts, each sorted by key.
+
+    Particle contacts: unordered pair keys and the dumped shear history; wall contacts: key
+    4 id + wall and |xi| = Ft / kt.
+    """
+    c, mat = state.c, state.material
+    xi2 = c.shear_x * c.shear_x + c.shear_y * c.shear_y + c.shear_z * c.shear_z
+    kt = mat.kt(state.geometry["r_star"], c.delta) if len(c) else np.empty(0)
+    pc = _sorted(state.keys, xi2, kt)
+    w = state.wall
+    ktw = mat.kt(state.p.radius[w.row], w.delta)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xiw = np.where(ktw > 0.0, w.ft / ktw, 0.0)
+    wc = _sorted(state.p.id[w.row].astype(np.int64) * 4 + w.wall, xiw * xiw, ktw)
+    return pc, wc
+
+
 class Energies(AnalysisBase):
     """Energies per crown and the whole-sample energy budget."""
 
@@ -59,6 +125,8 @@ class Energies(AnalysisBase):
     def _prepare(self, context: RunContext) -> None:
         rel = context.release
         self._steps: list[int] = []
+        self._spring_prev: tuple | None = None  # spring_state of the previous frame
+        self._spring_source = 0.0
         if rel is None:
             raise ValueError("energies: no release frame")
         self._ids0 = rel.p.id
@@ -121,8 +189,23 @@ class Energies(AnalysisBase):
         sample["e_total"] = sample["ek_material"] + sample["ek_projectile"] + es + ep
         sample["e_input"] = self._e_input
         sample["e_projectile_release"] = self._e_proj_release
-        sample["w_friction"] = self._e_input - sample["e_total"]
+        sample["e_spring_source"] = self._spring(s)
+        sample["w_friction"] = self._e_input + sample["e_spring_source"] - sample["e_total"]
         return crowns, sample
+
+    def _spring(self, s: FrameState) -> float:
+        """Cumulative tangential-spring source S up to this frame, J (0 at the first frame)."""
+        pc, wc = spring_state(s)
+        prev = self._spring_prev
+        if prev is not None:
+            if s.has_contacts:  # a frame without contact dump leaves the particle term open
+                self._spring_source += spring_source_step(*prev[0], *pc)
+            self._spring_source += spring_source_step(*prev[1], *wc)
+        if s.has_contacts or prev is None:
+            self._spring_prev = (pc, wc)
+        else:
+            self._spring_prev = (prev[0], wc)
+        return self._spring_source
 
     def _conclude(self, results: Results) -> None:
         steps = np.asarray(self._steps, dtype=np.int64)
