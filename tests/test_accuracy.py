@@ -1,0 +1,185 @@
+"""Accuracy-cost study: metric errors on hand-made tables, config errors, the planned jobs."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import REPO
+from postproc import accuracy as acc
+from postproc.scene import SceneError, read_yaml
+
+TINY = REPO / "workflows" / "config" / "accuracy-tiny.yaml"
+
+
+def _summary(peak_t, peak, stop, speed, restitution, excess):
+    return {"crowns": [{"crown": k, "ke_peak_time": t, "ke_peak": p, "openings_stop_time": s}
+                       for k, (t, p, s) in enumerate(zip(peak_t, peak, stop))],
+            "front": {"speed": speed}, "projectile": {"restitution_normal": restitution},
+            "energy": {"max_excess": excess}}
+
+
+def _crowns(grains, openings, w2s, s2w):
+    rows = []
+    for k in range(len(grains)):
+        rows.append({"crown": k, "step": 0, "n_particles": grains[k], "openings_cum": 0,
+                     "weak_to_strong_cum": 0, "strong_to_weak_cum": 0})
+        rows.append({"crown": k, "step": 100, "n_particles": grains[k], "openings_cum": openings[k],
+                     "weak_to_strong_cum": w2s[k], "strong_to_weak_cum": s2w[k]})
+    return pd.DataFrame(rows)
+
+
+REF = _summary([0.01, 0.02, 0.03], [100.0, 50.0, 10.0], [0.4, 0.3, 0.2], 1000.0, 0.04, -0.001)
+VAR = _summary([0.011, 0.02, 0.06], [90.0, 55.0, 1.0], [0.3, 0.33, 0.9], 900.0, 0.05, 0.003)
+# crown 2 holds 5 grains (< 20): left out of the KE-peak errors, not of the counts
+REF_CROWNS = _crowns([30, 30, 5], [200, 150, 50], [100, 400, 10], [50, 99, 1000])
+VAR_CROWNS = _crowns([30, 30, 5], [220, 120, 80], [100, 300, 0], [60, 99, 0])
+
+
+def test_metric_errors_on_hand_made_tables() -> None:
+    err = acc.metric_errors(VAR, REF, VAR_CROWNS, REF_CROWNS, min_crown_grains=20, min_count=100)
+    expected = {"ke_peak_time": 0.1, "ke_peak": 0.1, "front_speed": 0.1,
+                "openings": 0.2,           # crowns 0, 1 (ref 200, 150): 0.1, 0.2
+                "weak_to_strong": 0.25,    # crowns 0, 1 (ref 100, 400): 0, 0.25
+                "strong_to_weak": 1.0,     # crown 2 only (ref 1000 -> 0)
+                "openings_stop_time": 0.25,  # crowns 0, 1: 0.1 / 0.4, 0.03 / 0.3
+                "restitution": 0.25, "energy_excess": 0.003}
+    assert err == pytest.approx(expected, rel=1e-12)
+    assert acc.worst(err) == ("strong_to_weak", pytest.approx(1.0))
+    assert not acc.within(err, 0.02)
+
+
+def test_reference_against_itself_has_zero_errors() -> None:
+    err = acc.metric_errors(REF, REF, REF_CROWNS, REF_CROWNS, 20, 100)
+    assert all(err[m] == 0.0 for m in acc.METRICS if m != "energy_excess")
+    assert err["energy_excess"] == -0.001 and acc.within(err, 0.02)
+
+
+def test_missing_values() -> None:
+    assert math.isnan(acc.rel_error(3.0, None))     # the reference lacks it: undefined
+    assert acc.rel_error(None, 2.0) == math.inf      # only the variant lacks it: a failure
+    assert acc.rel_error(0.0, 0.0) == 0.0 and acc.rel_error(1.0, 0.0) == math.inf
+    var = {**VAR, "front": {"speed": None}}
+    ref = {**REF, "front": {"speed": None}}
+    err = acc.metric_errors(var, ref, VAR_CROWNS, REF_CROWNS, 20, 100)
+    assert math.isnan(err["front_speed"])
+    # no crown with enough grains: the KE-peak errors are undefined, and skipped by within()
+    err = acc.metric_errors(REF, REF, REF_CROWNS, REF_CROWNS, 1000, 100)
+    assert math.isnan(err["ke_peak"]) and acc.within(err, 0.02)
+
+
+def _row(family, variant, ref, total, worst_error, ok):
+    return {"family": family, "variant": variant, "is_reference": ref, "total_s": total,
+            "worst_error": worst_error, "worst_metric": "ke_peak", "within_tolerance": ok,
+            "dt_fraction": 0.1, "dump_every": 100, "g_scale": 1, "length_rm": 100, "depth_rm": 50}
+
+
+def test_cheapest_sentence() -> None:
+    table = pd.DataFrame([_row("dump_every", "10", True, 40.0, 0.0, True),
+                          _row("dump_every", "100", False, 10.0, 0.01, True),
+                          _row("dump_every", "2000", False, 8.0, 0.3, False)])
+    table["speedup_vs_reference"] = 40.0 / table["total_s"]
+    text = acc.cheapest_sentence(table, 0.02)
+    assert "1 stay within 2 %" in text and "dump_every = 100" in text
+    assert "10.0 s" in text and "40.0 s" in text and "4.0x faster" in text
+    table.loc[1, "within_tolerance"] = False
+    text = acc.cheapest_sentence(table, 0.02)
+    assert text.startswith("None of the 2") and "closest is dump_every = 100" in text
+
+
+def test_tiny_study_plan() -> None:
+    study = acc.load_study(read_yaml(TINY), "tiny")
+    # the default setting is shared by the four families: 5 runs, 2 deposits (G x1, G x0.1)
+    assert len(study.variants) == 8 and len(study.run_keys) == 5
+    assert study.deposit_keys == ["g0.1", "g1"]
+    refs = {v.family: v.value for v in study.variants if v.is_reference}
+    assert refs == {"dt_fraction": 0.05, "dump_every": 50, "g_scale": 1, "size_rm": [40, 20]}
+    small = study.impact_vars("dt0.1_dump100_g1_30x15")
+    assert (small["L_RM"], small["D_RM"], small["CHECKPOINT"]) == (30, 15, 0)
+    # the smaller sample is trimmed from the full-size deposit; a softer G is its own deposit
+    assert study.deposit_vars("g1")["L_RM"] == 40
+    assert study.deposit_vars("g0.1")["G"] == pytest.approx(4e9)
+    assert study.impact_vars("dt0.1_dump100_g0.1_40x20")["G"] == pytest.approx(4e9)
+
+
+def _config(**changes):
+    cfg = read_yaml(TINY)
+    for dotted, value in changes.items():
+        node = cfg["accuracy"]
+        *parents, last = dotted.split(".")
+        for p in parents:
+            node = node[p]
+        if value is None:
+            del node[last]
+        else:
+            node[last] = value
+    return cfg
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"colour": "red"}, "tiny: accuracy.colour = 'red': unknown key; allowed keys here:"),
+    ({"families.dt_fraction": [0.1, 0.6]}, "tiny: accuracy.families.dt_fraction.1 = 0.6: must be <= 0.5"),
+    ({"families.dump_every": [0, 100]}, "tiny: accuracy.families.dump_every.0 = 0: must be >= 1"),
+    ({"families.g_scale": [1, 2]}, "tiny: accuracy.families.g_scale.1 = 2: must be <= 1"),
+    ({"families.size_rm": [[40, 20, 1]]}, "tiny: accuracy.families.size_rm.0 = [40, 20, 1]:"),
+    ({"t_end": None}, "tiny: accuracy: 't_end' is a required property"),
+    ({"families.size_rm": [[60, 20]]}, "tiny: accuracy.families.size_rm = [60, 20]: must be at most the deposit's size"),
+    ({"families.size_rm": [[6, 20]]}, "tiny: accuracy.families.size_rm (6x20): sample.length_rm = 6.0: must be at least 4"),
+])
+def test_config_errors_are_one_line(changes, message) -> None:
+    with pytest.raises(SceneError) as info:
+        acc.load_study(_config(**changes), "tiny")
+    text = str(info.value)
+    assert "\n" not in text and text.startswith(message), text
+
+
+def test_missing_section() -> None:
+    with pytest.raises(SceneError, match="accuracy: missing; use --configfile"):
+        acc.load_study({"scenes": ["demo"]}, "cfg")
+
+
+def _snakemake(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=REPO, capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_dry_run_lists_the_tiny_study_jobs() -> None:
+    proc = _snakemake("-n", "--forceall", "--cores", "2", "accuracy", "--configfile", str(TINY))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = proc.stdout + proc.stderr
+    table = out[out.index("Job stats"):]
+    counts = {line.split()[0]: int(line.split()[1]) for line in table.splitlines()[2:12]
+              if len(line.split()) == 2 and line.split()[1].isdigit()}
+    assert counts == {"accuracy_deposit": 2, "accuracy_impact": 5, "accuracy_analyse": 5,
+                      "accuracy_manifest": 1, "accuracy_report": 1, "accuracy": 1, "total": 15}
+    for key in ("dt0.05_dump100_g1_40x20", "dt0.1_dump50_g1_40x20", "dt0.1_dump100_g0.1_40x20",
+                "dt0.1_dump100_g1_30x15", "dt0.1_dump100_g1_40x20"):
+        assert f"results/accuracy-tiny/runs/{key}/tables/summary.json" in out
+
+
+def test_bad_study_config_stops_the_workflow_with_one_line(tmp_path: Path) -> None:
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text(json.dumps(_config(**{"families.dt_fraction": [0.1, 0.9]})))
+    proc = _snakemake("-n", "--cores", "1", "accuracy", "--configfile", str(cfg))
+    assert proc.returncode != 0
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("Error in the workflow input")]
+    assert lines and "accuracy.families.dt_fraction.1 = 0.9: must be <= 0.5" in lines[0], proc.stderr[-2000:]
+
+
+@pytest.mark.liggghts
+@pytest.mark.slow
+def test_tiny_study_end_to_end() -> None:
+    """The real tiny target (about 2 min on 2 cores): every row has errors and costs."""
+    proc = _snakemake("--cores", "2", "accuracy", "--configfile", str(TINY))
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    table = pd.read_csv(REPO / "results" / "accuracy-tiny" / "accuracy.csv")
+    assert len(table) == 8 and table["is_reference"].sum() == 4
+    assert (table[table["is_reference"]]["err_ke_peak"] == 0).all()
+    assert (table["liggghts_s"] > 0).all() and (table["dump_bytes"] > 0).all()
+    assert (REPO / "results" / "accuracy-tiny" / "pareto.png").stat().st_size > 1000
