@@ -545,3 +545,29 @@ def write_report(manifest_path: Path, out: Path, docs: Path | None = None,
         atomic_write_text(docs / "accuracy.md", docs_text(table, manifest, "accuracy_pareto.png"))
         written["docs_md"] = docs / "accuracy.md"
     return written
+
+
+# --------------------------------------------------------------------------- workflow helpers
+
+def workflow_study(config: Mapping[str, Any]) -> Study | None:
+    """The study of a Snakemake config (None without an ``accuracy`` section); a bad config
+    stops the workflow with one line on stderr, as workflows/rules/common.smk does."""
+    import sys
+
+    if "accuracy" not in config:
+        return None
+    try:
+        return load_study(config, "accuracy config (--configfile)")
+    except SceneError as exc:
+        sys.stderr.write(f"Error in the workflow input: {exc}\n")
+        sys.exit(1)
+
+
+def report_outputs(study: Study | None) -> list[str]:
+    """Files of the report rule: the study's tables and figure, and the docs if asked."""
+    if study is None:
+        return []
+    outs = [f"{study.out}/accuracy.csv", f"{study.out}/accuracy.md", f"{study.out}/pareto.png"]
+    if study.docs:
+        outs += ["docs/accuracy.md", "docs/accuracy_pareto.png"]
+    return outs

@@ -5,30 +5,12 @@
 # Timed jobs (impact, analyse) take both cores, so they run one at a time and their
 # benchmark files are not skewed by a second job of this study (the machine may still be shared).
 
-from postproc.accuracy import load_study
+from postproc.accuracy import report_outputs, workflow_study
 
-
-def _load_study(cfg):
-    if "accuracy" not in cfg:
-        return None
-    try:
-        return load_study(cfg, "accuracy config (--configfile)")
-    except SceneError as exc:
-        sys.stderr.write(f"Error in the workflow input: {exc}\n")
-        sys.exit(1)
-
-
-ACC = _load_study(config)
+ACC = workflow_study(config)  # None without an accuracy section; a bad one stops here
 ACC_OUT = ACC.out if ACC else "results/accuracy"
 ACC_KEYS = "|".join(map(re.escape, ACC.run_keys)) if ACC else "$^"
 ACC_DEPS = "|".join(map(re.escape, ACC.deposit_keys)) if ACC else "$^"
-
-
-def _acc_report_outputs():
-    outs = [f"{ACC_OUT}/accuracy.csv", f"{ACC_OUT}/accuracy.md", f"{ACC_OUT}/pareto.png"]
-    if ACC and ACC.docs:
-        outs += ["docs/accuracy.md", "docs/accuracy_pareto.png"]
-    return outs
 
 
 rule accuracy_deposit:
@@ -98,13 +80,15 @@ rule accuracy_analyse:
 rule accuracy_manifest:
     output:
         f"{ACC_OUT}/manifest.json",
+    log:
+        f"{ACC_OUT}/manifest.log",
     params:
         # the manifest is rewritten when the study changes
         text=lambda wc: json.dumps(ACC.manifest(), indent=1, sort_keys=True),
     run:
         from postproc.io.runinfo import atomic_write_text
 
-        atomic_write_text(Path(output[0]), params.text + "\n")
+        atomic_write_text(Path(output[0]), f"{params.text}\n")
 
 
 rule accuracy_report:
@@ -112,18 +96,21 @@ rule accuracy_report:
         manifest=f"{ACC_OUT}/manifest.json",
         summaries=lambda wc: [f"{ACC_OUT}/runs/{k}/tables/summary.json" for k in ACC.run_keys],
     output:
-        _acc_report_outputs(),
+        report_outputs(ACC),
     log:
         f"{ACC_OUT}/report.log",
     params:
+        out=output_dir,
         docs="--docs docs" if ACC and ACC.docs else "",
     shell:
-        "postproc accuracy {input.manifest} --out {ACC_OUT} {params.docs} > {log} 2>&1"
+        "postproc accuracy {input.manifest} --out {params.out} {params.docs} > {log} 2>&1"
 
 
 rule accuracy:
     input:
-        _acc_report_outputs() if ACC else [],
+        report_outputs(ACC),
+    log:
+        f"{ACC_OUT}/accuracy.log",
     run:
         if ACC is None:
             raise ValueError("the accuracy target needs an accuracy config: "
