@@ -183,3 +183,36 @@ def test_tiny_study_end_to_end() -> None:
     assert (table[table["is_reference"]]["err_ke_peak"] == 0).all()
     assert (table["liggghts_s"] > 0).all() and (table["dump_bytes"] > 0).all()
     assert (REPO / "results" / "accuracy-tiny" / "pareto.png").stat().st_size > 1000
+
+
+def test_report_from_hand_made_runs(tmp_path: Path) -> None:
+    """csv, md, Pareto figure and the docs page from two fake runs of one family."""
+    runs = {"ref": (REF, REF_CROWNS, 40.0), "var": (VAR, VAR_CROWNS, 10.0)}
+    for key, (summary, crowns, seconds) in runs.items():
+        run = tmp_path / "study" / "runs" / key
+        (run / "tables").mkdir(parents=True)
+        (run / "impact").mkdir()
+        (run / "tables" / "summary.json").write_text(json.dumps(summary))
+        crowns.to_parquet(run / "tables" / "crowns.parquet")
+        (run / "impact" / "run.json").write_text(json.dumps({"dt": 1e-5}))
+        (run / "impact" / "particles.dump").write_bytes(b"x" * 1000)
+        for phase, s in (("impact", seconds), ("analyse", 1.0)):
+            (run / f"benchmark_{phase}.tsv").write_text(
+                "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
+                f"{s}\t0:00:10\t50.5\t1\t1\t1\t0\t0\t90\t{s - 0.5}\n")
+    setting = dict(acc.DEFAULTS)
+    manifest = {"scene": "demo", "out": "study", "t_end": 0.05, "dt_hertz_fraction": 0.2,
+                "defaults": setting, "min_crown_grains": 20, "min_count": 100, "tolerance": 0.02,
+                "variants": [{"family": "dump_every", "value": 10, "setting": setting, "key": "ref",
+                              "reference_key": "ref", "is_reference": True},
+                             {"family": "dump_every", "value": 100, "setting": setting, "key": "var",
+                              "reference_key": "ref", "is_reference": False}]}
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    written = acc.write_report(tmp_path / "manifest.json", tmp_path / "out", tmp_path / "docs", root=tmp_path)
+    table = pd.read_csv(written["csv"])
+    assert table["err_openings"].tolist() == [0.0, pytest.approx(0.2)]
+    assert table["liggghts_s"].tolist() == [40.0, 10.0] and table["dump_bytes"].tolist() == [1000, 1000]
+    assert table["total_s"].tolist() == [41.0, 11.0]
+    assert table["speedup_vs_reference"].tolist() == [1.0, pytest.approx(41 / 11)]
+    assert "None of the 1 non-reference variants" in written["docs_md"].read_text()
+    assert written["png"].stat().st_size > 1000 and written["docs_png"].stat().st_size > 1000
