@@ -321,13 +321,16 @@ from pathlib import Path
 t0 = time.perf_counter(); c0 = time.process_time()
 from postproc.pipeline import analyse
 analyse(Path(sys.argv[1]), Path(sys.argv[2]))
+# VmHWM: peak resident set of this process image. (ru_maxrss is not usable here: Linux folds
+# the parent's peak into it at exec.)
+hwm = next(int(l.split()[1]) for l in open("/proc/self/status") if l.startswith("VmHWM:"))
 print(json.dumps({"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0,
-                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "peak_rss_mb": hwm / 1024}))
 """
 
 
 def analyse_child(run: Path, parser: str = "auto") -> dict[str, Any]:
-    """analyse in a fresh process: its peak resident memory (ru_maxrss) and times."""
+    """analyse in a fresh process: its peak resident memory (VmHWM) and times."""
     with tempfile.TemporaryDirectory(prefix="bench_tables_") as d:
         env = dict(os.environ, POSTPROC_PARSER=parser)
         r = subprocess.run([sys.executable, "-c", CHILD, str(run), d], capture_output=True,
@@ -373,8 +376,8 @@ def impact_vars(t_end: float) -> dict[str, Any]:
     return v
 
 
-def liggghts(out: Path, variables: dict[str, Any], ranks: int = 1, extra: dict | None = None
-             ) -> subprocess.Popen:
+def liggghts(out: Path, variables: dict[str, Any], ranks: int = 1, extra: dict | None = None,
+             cwd: Path = REPO) -> subprocess.Popen:
     out.mkdir(parents=True, exist_ok=True)
     v = dict(variables)
     v.update(extra or {})
@@ -383,20 +386,54 @@ def liggghts(out: Path, variables: dict[str, Any], ranks: int = 1, extra: dict |
          "-var", "OUT", str(out), "-var", "DEPOSIT", str(PAPER_DEPOSIT)]
     for k, val in v.items():
         cmd += ["-var", str(k), str(val)]
-    return subprocess.Popen(cmd, cwd=REPO, stdout=(out / "liggghts.log").open("w"),
+    return subprocess.Popen(cmd, cwd=cwd, stdout=(out / "liggghts.log").open("w"),
                             stderr=subprocess.STDOUT)
 
 
-def run_liggghts(out: Path, variables: dict[str, Any], ranks: int = 1, extra: dict | None = None
-                 ) -> float:
+def run_liggghts(out: Path, variables: dict[str, Any], ranks: int = 1, extra: dict | None = None,
+                 cwd: Path = REPO) -> float:
     t = time.perf_counter()
-    p = liggghts(out, variables, ranks, extra)
+    p = liggghts(out, variables, ranks, extra, cwd)
     if p.wait():
         raise RuntimeError(f"liggghts failed in {out}: see {out / 'liggghts.log'}")
     return time.perf_counter() - t
 
 
 NO_DUMPS = {"DUMP_PARTICLES": 0, "DUMP_CONTACTS": 0, "CHECKPOINT": 0}
+
+#: Proposed particle-dump variants (decks/effects/output_particles.lig), measured on a copy of
+#: decks/ in the scratch folder (decks/ itself is never changed by the benchmark).
+PARTICLE_VARIANTS = {
+    "proposal: binary particle dump": (
+        "dump          dump_particles all custom ${DUMP_EVERY} ${OUT}/particles.bin &\n"
+        "              id type radius mass x y vx vy omegaz v_fwall_x v_fwall_y\n"),
+    "proposal: lean text particle dump (no type radius mass)": (
+        "dump          dump_particles all custom ${DUMP_EVERY} ${OUT}/particles.dump &\n"
+        "              id x y vx vy omegaz v_fwall_x v_fwall_y\n"
+        "dump_modify   dump_particles format \"%d %.10g %.10g %.9g %.9g %.9g %.9g %.9g\"\n"),
+}
+
+
+def deck_variant(tmp: Path, name: str, dump_lines: str) -> Path:
+    """A copy of decks/ whose particle dump is ``dump_lines``; returns the folder to run in."""
+    root = tmp / ("deck_" + "".join(ch if ch.isalnum() else "_" for ch in name))
+    if not root.exists():
+        shutil.copytree(REPO / "decks", root / "decks")
+        path = root / "decks" / "effects" / "output_particles.lig"
+        lines = path.read_text().splitlines(keepends=True)
+        keep, skip = [], False
+        for line in lines:
+            if line.startswith("dump ") or line.startswith("dump_modify   dump_particles format"):
+                skip = line.rstrip().endswith("&")
+                continue
+            if skip:
+                skip = line.rstrip().endswith("&")
+                continue
+            keep.append(line)
+        idx = next(i for i, line in enumerate(keep) if not line.startswith("#"))
+        keep.insert(idx, dump_lines)
+        path.write_text("".join(keep))
+    return root
 
 
 def bench_overhead(tmp: Path, t_end: float, repeats: int) -> dict[str, Any]:
@@ -408,14 +445,20 @@ def bench_overhead(tmp: Path, t_end: float, repeats: int) -> dict[str, Any]:
         "dumps, no checkpoints": {"DUMP_PARTICLES": 1, "DUMP_CONTACTS": 1, "CHECKPOINT": 0},
         "default outputs": {},
     }
+    cwds = {k: REPO for k in configs}
+    for name, lines in PARTICLE_VARIANTS.items():
+        configs[name] = {"CHECKPOINT": 0}
+        cwds[name] = deck_variant(tmp, name, lines)
     times: dict[str, list[float]] = {k: [] for k in configs}
     post = {"provenance": [], "analyse": []}
     loads = []
+    variant_bytes: dict[str, int] = {}
     for r in range(repeats):  # interleaved, so drifting load hits every configuration alike
         for name, extra in configs.items():
-            out = tmp / f"p1_{r}_{name.replace(' ', '_').replace(',', '')}"
+            out = tmp / f"p1_{r}_{''.join(ch if ch.isalnum() else '_' for ch in name)}"
             loads.append(loadavg())
-            times[name].append(run_liggghts(out, v, 1, extra))
+            times[name].append(run_liggghts(out, v, 1, extra, cwds[name]))
+            variant_bytes[name] = sum(f.stat().st_size for f in out.glob("particles.*"))
             if name == "default outputs":
                 t = time.perf_counter()
                 subprocess.run([sys.executable, "-m", "postproc", "provenance", str(out)],
@@ -429,7 +472,7 @@ def bench_overhead(tmp: Path, t_end: float, repeats: int) -> dict[str, Any]:
         log(f"P1 repeat {r + 1}/{repeats}: " + ", ".join(f"{k} {v[-1]:.1f}s" for k, v in times.items()))
     res: dict[str, Any] = {"t_end": t_end, "runs": {k: stats(x) for k, x in times.items()},
                            "post": {k: stats(x) for k, x in post.items()}, "loadavg": loads,
-                           "output_bytes": sizes}
+                           "output_bytes": sizes, "particle_dump_bytes": variant_bytes}
     full = [a + b + c for a, b, c in zip(times["default outputs"], post["provenance"], post["analyse"])]
     res["pipeline"] = stats(full)
     base = res["runs"]["dump-free"]["median"]
@@ -585,7 +628,9 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
               "| configuration | wall | vs dump-free |", "|---|---|---|"]
         base = p1["runs"]["dump-free"]["median"]
         for k, v in p1["runs"].items():
-            L.append(f"| LIGGGHTS, {k} | {fmt_s(v)} | x{v['median'] / base:.2f} |")
+            pb = p1.get("particle_dump_bytes", {}).get(k, 0)
+            extra = f" (particle dump {pb / 1e6:.0f} MB)" if pb else ""
+            L.append(f"| LIGGGHTS, {k}{extra} | {fmt_s(v)} | x{v['median'] / base:.2f} |")
         for k, v in p1["post"].items():
             L.append(f"| postproc {k} | {fmt_s(v)} | +{v['median'] / base:.2f} |")
         L.append(f"| **pipeline** (default outputs + provenance + analyse) | {fmt_s(p1['pipeline'])} | "
