@@ -24,11 +24,15 @@ Cases: H1 head-on two-sphere collision against Hertz, H2 oblique collision with 
 H3 frictionless gravity-free elastic bed, H4 paper physics, H5 100 m/s impact, H6 mass ratio
 100, H7 time-step guard, H8 settled sample at rest for 2 s. Small sample: 20 Rm x 12 Rm deposit.
 
-Known, not a numerical instability: with friction, Ek + Es (Es tangential = Ft^2/(2 kt))
-exceeds the input by ~1.8 % (H4, H5) because LIGGGHTS's incremental tangential spring is not
-a potential; H2 shows E - S (S = the energy the spring creates, int Et d(delta)/(2 delta)) is
-non-increasing, and H4 that the excess does not change with dt. Those rows read FAIL against
-their original bound and are `xfail(strict=True)` tests.
+Energy budget with friction: Ek + Es (Es tangential = Ft^2/(2 kt)) exceeds the input by
+~1.8 % (H4, H5, rows "uncorrected") because LIGGGHTS's incremental tangential spring is not a
+potential: its energy grows by S, dS = 1/2 |xi|^2 dkt, when the stiffness kt(delta) changes
+at fixed shear displacement xi. H2 shows E - S is non-increasing on one contact, H4 that the
+excess does not change with dt. The post-processor integrates S between dump frames
+(`e_spring_source`, trapezoid in kt) and defines w_friction = e_input + S - e_total; H4/H5
+assert the corrected budget with their original bounds at DUMP_EVERY 1. S is a quadrature
+between frames, so the budget degrades with the dump interval (H4 rows "DUMP_EVERY k": the
+largest decrease of w_friction reaches the 0.05 % bound at DUMP_EVERY 5 and 0.7 % at 20).
 
 | case | quantity | bound | measured | |
 |---|---|---|---|---|

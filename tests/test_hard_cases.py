@@ -5,11 +5,16 @@ is fitted to pass. Each test records (case, quantity, bound, measured) through t
 fixture ``hard_cases``, written at session end to results/hard_cases.json;
 ``python scripts/gen_hard_cases_table.py`` turns it into docs/hard_cases.md.
 
-Two measured facts are marked ``xfail(strict=True)`` instead of loosening their bound: in a
-frictional bed the post-processed total energy Ek + Es exceeds the input by ~1.8 % (H4, H5)
-because LIGGGHTS's incremental tangential spring Ft = kt(delta) xi is not a potential
-(d/dt (Ek + Ft^2/(2 kt)) = Et * ddelta/dt / (2 delta) while sticking). H2 proves this is the
-cause on a single contact, and H4 shows the excess does not depend on dt.
+Energy budget with friction: the post-processed total energy Ek + Es exceeds the input by
+~1.8 % (H4, H5) because LIGGGHTS's incremental tangential spring Ft = kt(delta) xi is not a
+potential: its energy 1/2 kt |xi|^2 grows by dS = 1/2 |xi|^2 dkt when the overlap grows at
+fixed xi (d/dt (Ek + Ft^2/(2 kt)) = Et * ddelta/dt / (2 delta) while sticking), without work
+of any force. H2 proves this is the cause on a single contact, H4 that the uncorrected
+excess does not depend on dt. The post-processor integrates that source between dump frames
+(``e_spring_source``, :mod:`postproc.analysis.energies`) and defines w_friction =
+e_input + S - e_total; H4 and H5 assert the corrected budget with their original bounds, at
+DUMP_EVERY = 1 (S is a between-frame quadrature; H4 records how it degrades with the dump
+interval).
 """
 
 from __future__ import annotations
@@ -316,50 +321,100 @@ def test_h3_elastic_bed_conserves_energy(deposit, tmp_path, hard_cases):
 
 
 # ------------------------------------------------------------------ H4 paper physics
+#: dump intervals of the H4 runs at DT_FRAC 0.1 (the default dt); 1 is the one asserted
+H4_EVERY = (1, 5, 20)
+
+
 @pytest.fixture(scope="module")
-def paper_runs(deposit, tmp_path_factory, hard_cases) -> dict[float, pd.DataFrame]:
-    """Friction 30 deg, gravity, zero damping (impact.lig defaults), at DT_FRAC 0.1 and 0.05."""
+def paper_runs(deposit, tmp_path_factory, hard_cases) -> dict[tuple[float, int], pd.DataFrame]:
+    """Friction 30 deg, gravity, zero damping (impact.lig defaults): {(DT_FRAC, DUMP_EVERY): table}.
+
+    DT_FRAC 0.1 at DUMP_EVERY 1, 5, 20 and DT_FRAC 0.05 at DUMP_EVERY 2 (the frame times of
+    DT_FRAC 0.1 / DUMP_EVERY 1, so only dt changes).
+    """
     base = tmp_path_factory.mktemp("hc_paper")
     out = {}
-    for frac, every in ((0.1, 20), (0.05, 40)):
-        run = impact(base / f"r{frac}", deposit, "H4", hard_cases, T_END=0.05, DUMP_EVERY=every,
-                     DT_FRAC=frac)
-        out[frac] = sample_table(run, base / f"t{frac}")
+    for frac, every in [(0.1, e) for e in H4_EVERY] + [(0.05, 2)]:
+        run = impact(base / f"r{frac}_{every}", deposit, "H4", hard_cases, T_END=0.05,
+                     DUMP_EVERY=every, DT_FRAC=frac)
+        out[(frac, every)] = sample_table(run, base / f"t{frac}_{every}")
     return out
 
 
-KNOWN_TANGENTIAL = ("LIGGGHTS's incremental tangential spring is not a potential: Ek + Ft^2/(2kt) "
-                    "grows while overlaps grow (H2); the excess is dt independent (H4 test below)")
+def _excess(s: pd.DataFrame, corrected: bool = True) -> float:
+    """max (e_total - e_input [- e_spring_source]) / e_input."""
+    spring = s.e_spring_source if corrected else 0.0
+    return float(((s.e_total - s.e_input - spring) / s.e_input).max())
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN_TANGENTIAL)
+def _w_drop(s: pd.DataFrame) -> float:
+    """Largest decrease of w_friction between consecutive frames / e_input (<= 0: none)."""
+    return float(-np.diff(s.w_friction).min() / s.e_input.iloc[0])
+
+
 def test_h4_energy_never_exceeds_input_by_half_percent(paper_runs, hard_cases):
-    s = paper_runs[0.1]
-    excess = float(((s.e_total - s.e_input) / s.e_input).max())
-    # friction only dissipates: e_total <= e_input up to the H3 integration error (2e-4)
-    ok = hard_cases("H4", "max (e_total - e_input)/e_input", "<= 0.5 %", excess, excess <= 5e-3)
+    s = paper_runs[(0.1, 1)]
+    # friction only dissipates: e_total <= e_input + S up to the H3 integration error (2e-4)
+    # and the quadrature error of S (bounded by the drop test below)
+    excess = _excess(s)
+    ok = hard_cases("H4", "max (e_total - e_input - S)/e_input (DUMP_EVERY 1)", "<= 0.5 %",
+                    excess, excess <= 5e-3)
+    # informative: the uncorrected excess is the model's source, S itself
+    hard_cases("H4", "max (e_total - e_input)/e_input", "- (uncorrected: includes S)",
+               _excess(s, corrected=False))
+    hard_cases("H4", "max |S|/e_input (tangential spring source, DUMP_EVERY 1)", "-",
+               float((s.e_spring_source.abs() / s.e_input).max()))
     assert ok, excess
 
 
-@pytest.mark.xfail(strict=True, reason=KNOWN_TANGENTIAL)
 def test_h4_friction_work_never_decreases(paper_runs, hard_cases):
-    s = paper_runs[0.1]
-    # w_friction = e_input - e_total; between frames it may fall only by the integration and
-    # rounding error of e_total, bounded by H3's closure bound 5e-4 e_input
-    drop = float(-np.diff(s.w_friction).min() / s.e_input.iloc[0])
+    s = paper_runs[(0.1, 1)]
+    # w_friction = e_input + S - e_total; between frames it may fall only by the integration
+    # and rounding error of e_total, bounded by H3's closure bound 5e-4 e_input, plus the
+    # trapezoid error of S over one frame interval, O((DUMP_EVERY dt / t_c)^2): at
+    # DUMP_EVERY 1 the fastest contact (t_c = 33 dt) is sampled every step, so that error is
+    # below the Verlet error of the same step (DT_FRAC 0.05 at the same frame times, recorded
+    # below, shows both fall together)
+    drop = _w_drop(s)
     ok = hard_cases("H4", "largest decrease of w_friction between frames / e_input", "<= 0.05 %",
                     drop, drop <= 5e-4)
+    hard_cases("H4", "largest decrease of w_friction, DT_FRAC 0.05 (same frames)", "-",
+               _w_drop(paper_runs[(0.05, 2)]))
     assert ok, drop
 
 
+def test_h4_spring_source_vs_dump_interval(paper_runs, hard_cases):
+    # S is a quadrature between frames: its error, seen as decreases of w_friction, grows with
+    # the dump interval (second order in DUMP_EVERY dt / t_c while the contacts are resolved);
+    # the trajectory is the same, so e_total and the uncorrected excess do not change
+    drops, smax = {}, {}
+    for every in H4_EVERY:
+        s = paper_runs[(0.1, every)]
+        drops[every] = _w_drop(s)
+        smax[every] = float((s.e_spring_source.abs() / s.e_input).max())
+        hard_cases("H4", f"DUMP_EVERY {every}: largest decrease of w_friction / e_input", "-",
+                   drops[every])
+        hard_cases("H4", f"DUMP_EVERY {every}: max |S|/e_input", "-", smax[every])
+        hard_cases("H4", f"DUMP_EVERY {every}: max (e_total - e_input - S)/e_input", "-",
+                   _excess(s))
+    assert drops[1] < drops[5] < drops[20], drops
+
+
 def test_h4_energy_excess_does_not_depend_on_dt(paper_runs, hard_cases):
-    # if the excess were integration error it would fall 4x from DT_FRAC 0.1 to 0.05 (H3); a
-    # model property stays put. Allowed change: the H3 closure bound 5e-4 (absolute, / e_input)
-    ex = {f: float(((s.e_total - s.e_input) / s.e_input).max()) for f, s in paper_runs.items()}
+    # if the uncorrected excess were integration error it would fall 4x from DT_FRAC 0.1 to
+    # 0.05 (H3); a model property stays put. Allowed change: the H3 closure bound 5e-4
+    # (absolute, / e_input). The same holds for S, the model's source that explains it.
+    a, b = paper_runs[(0.1, 1)], paper_runs[(0.05, 2)]
+    ex = {0.1: _excess(a, corrected=False), 0.05: _excess(b, corrected=False)}
     hard_cases("H4", "max excess at DT_FRAC 0.05", "-", ex[0.05])
     change = abs(ex[0.1] - ex[0.05])
     ok = hard_cases("H4", "change of max excess DT_FRAC 0.1 -> 0.05", "<= 5e-4", change, change <= 5e-4)
     assert ok, ex
+    s_change = float(abs((a.e_spring_source.abs().max() - b.e_spring_source.abs().max())
+                         / a.e_input.iloc[0]))
+    ok = hard_cases("H4", "change of max |S|/e_input DT_FRAC 0.1 -> 0.05", "<= 5e-4", s_change,
+                    s_change <= 5e-4)
+    assert ok, s_change
     # and it stays far below the instability threshold of postproc.stability (5 %)
     assert ex[0.1] < 0.05
 
@@ -405,7 +460,8 @@ def _overlaps(run: Path, e_input: float) -> dict[str, float]:
 
 def test_h5_high_velocity_impact_is_stable(deposit, tmp_path, hard_cases):
     # automatic dt at 100 m/s: min(0.1 t_R, 0.05 t_H(100 m/s)); the Rayleigh bound still governs
-    run = impact(tmp_path / "fric", deposit, "H5", hard_cases, V=100, T_END=0.03, DUMP_EVERY=10)
+    # DUMP_EVERY 1: the spring source S of the budget is integrated between frames (H4)
+    run = impact(tmp_path / "fric", deposit, "H5", hard_cases, V=100, T_END=0.03, DUMP_EVERY=1)
     s = sample_table(run, tmp_path / "t")  # a lost atom would have failed the run (lost error)
     e_in = float(s.e_input.iloc[0])
     w = _overlaps(run, e_in)
@@ -421,8 +477,8 @@ def test_h5_high_velocity_impact_is_stable(deposit, tmp_path, hard_cases):
     ok = hard_cases("H5", "max overlap / smaller radius", "<= 10 %", w["delta_over_r"],
                     w["delta_over_r"] <= 0.10)
     assert ok, w
-    # closure: independent only without friction (with friction w_friction closes it by
-    # definition); frictionless dt error as H3, at 24 steps per projectile contact: 1 %
+    # closure: frictionless, e_total = e_input (S = 0: no tangential force); dt error as H3,
+    # at 24 steps per projectile contact: 1 %
     frl = impact(tmp_path / "frictionless", deposit, "H5", hard_cases, V=100, FRICTION=0,
                  T_END=0.03, DUMP_EVERY=10)
     sf = sample_table(frl, tmp_path / "tf")
@@ -430,9 +486,21 @@ def test_h5_high_velocity_impact_is_stable(deposit, tmp_path, hard_cases):
     ok = hard_cases("H5", "frictionless closure max |e_total - e_input|/e_input", "<= 1 %", closure,
                     closure <= 0.01)
     assert ok, closure
-    excess = float(((s.e_total - s.e_input) / s.e_input).max())
-    hard_cases("H5", "frictional max (e_total - e_input)/e_input", "<= 1 % (fails: tangential spring)",
-               excess, excess <= 0.01)
+    # with friction: e_total <= e_input + S, and w_friction = e_input + S - e_total does not
+    # decrease, both up to the same 1 % (the friction adds no integration error of its own;
+    # S's quadrature error at DUMP_EVERY 1 is below the step's Verlet error, H4)
+    hard_cases("H5", "frictional max (e_total - e_input)/e_input", "- (uncorrected: includes S)",
+               _excess(s, corrected=False))
+    hard_cases("H5", "frictional max |S|/e_input", "-",
+               float((s.e_spring_source.abs() / s.e_input).max()))
+    excess = _excess(s)
+    ok = hard_cases("H5", "frictional max (e_total - e_input - S)/e_input", "<= 1 %", excess,
+                    excess <= 0.01)
+    assert ok, excess
+    drop = _w_drop(s)
+    ok = hard_cases("H5", "frictional largest decrease of w_friction / e_input", "<= 1 %", drop,
+                    drop <= 0.01)
+    assert ok, drop
 
 
 def test_h6_extreme_polydispersity_is_stable(tmp_path, hard_cases):
