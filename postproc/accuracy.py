@@ -189,6 +189,17 @@ def variant_scene(base: dict[str, Any], setting: Mapping[str, Any], t_end: float
     return scene
 
 
+def _with_dump_time(defaults: Mapping[str, Any], family: str, value: Any, fixed_time: bool) -> dict[str, Any]:
+    """``defaults`` with ``family = value``; with ``fixed_time``, the dt and G families keep the
+    defaults' dump interval in physical time (dt ~ dt_fraction / sqrt(G) under the Rayleigh rule),
+    so that their errors are integration errors, not a coarser or finer sampling in time."""
+    setting = {**defaults, family: value}
+    if fixed_time and family in ("dt_fraction", "g_scale"):
+        ratio = (defaults["dt_fraction"] / setting["dt_fraction"]) * math.sqrt(setting["g_scale"] / defaults["g_scale"])
+        setting["dump_every"] = max(1, int(round(defaults["dump_every"] * ratio)))
+    return setting
+
+
 def load_study(config: Mapping[str, Any], source: str = "config", scene_dir: Path = SCENE_DIR) -> Study:
     """Validate the config (schema, then the study's own rules) and expand its variants.
 
@@ -209,13 +220,13 @@ def load_study(config: Mapping[str, Any], source: str = "config", scene_dir: Pat
     scenes: dict[str, dict[str, Any]] = {}
     for family, values in acc["families"].items():
         ref_value = sorted(values, key=_FINEST[family])[0]
-        ref_setting = {**defaults, family: ref_value}
+        ref_setting = _with_dump_time(defaults, family, ref_value, acc.get("dump_fixed_time", True))
         for value in values:
             where = f"{source}: accuracy.families.{family}"
             if family == "size_rm" and (value[0] > base_size[0] or value[1] > base_size[1]):
                 raise SceneError(f"{where} = {value!r}: must be at most the deposit's size "
                                  f"accuracy.defaults.size_rm = {base_size} (the impact trims the deposit)")
-            setting = {**defaults, family: value}
+            setting = _with_dump_time(defaults, family, value, acc.get("dump_fixed_time", True))
             key = run_label(setting)
             if key not in scenes:
                 scene = variant_scene(base, setting, acc["t_end"])

@@ -105,7 +105,9 @@ def test_tiny_study_plan() -> None:
     # the smaller sample is trimmed from the full-size deposit; a softer G is its own deposit
     assert study.deposit_vars("g1")["L_RM"] == 40
     assert study.deposit_vars("g0.1")["G"] == pytest.approx(4e9)
-    assert study.impact_vars("dt0.1_dump100_g0.1_40x20")["G"] == pytest.approx(4e9)
+    soft = study.impact_vars("dt0.1_dump32_g0.1_40x20")  # dumps every ~1.7 ms as the defaults
+    assert soft["G"] == pytest.approx(4e9) and soft["DUMP_EVERY"] == 32
+    assert study.impact_vars("dt0.05_dump200_g1_40x20")["DUMP_EVERY"] == 200
 
 
 def _config(**changes):
@@ -158,7 +160,7 @@ def test_dry_run_lists_the_tiny_study_jobs() -> None:
               if len(line.split()) == 2 and line.split()[1].isdigit()}
     assert counts == {"accuracy_deposit": 2, "accuracy_impact": 5, "accuracy_analyse": 5,
                       "accuracy_manifest": 1, "accuracy_report": 1, "accuracy": 1, "total": 15}
-    for key in ("dt0.05_dump100_g1_40x20", "dt0.1_dump50_g1_40x20", "dt0.1_dump100_g0.1_40x20",
+    for key in ("dt0.05_dump200_g1_40x20", "dt0.1_dump50_g1_40x20", "dt0.1_dump32_g0.1_40x20",
                 "dt0.1_dump100_g1_30x15", "dt0.1_dump100_g1_40x20"):
         assert f"results/accuracy-tiny/runs/{key}/tables/summary.json" in out
 

@@ -13,6 +13,10 @@ accuracy:
   # the Hertz bound (0.05 t_H) would cap dt at ~0.17 t_R and make dt_fraction 0.2 and 0.35
   # equal to it; lifted so that dt_fraction alone sets dt (each variant's dt is in the table)
   dt_hertz_fraction: 0.2
+  # the dt and G families keep the defaults' dump interval in physical time (dump_every
+  # x dt = 1.7 ms: 400 steps at dt 0.025 t_R, 10 at G/100), so that their errors are
+  # integration errors, not a coarser or finer sampling of the same signal
+  dump_fixed_time: true
   defaults: {dt_fraction: 0.1, dump_every: 100, g_scale: 1, size_rm: [100, 50]}
   families:
     dt_fraction: [0.025, 0.05, 0.1, 0.2, 0.35]
