@@ -48,9 +48,15 @@ def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
         f"energy restitution {_fmt(p['restitution_energy'], '.3f')}." if p.get("v_out") else
         f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, no rebound in the run.",
         f"- Energy: input {e['e_input']:.0f} J (projectile {e['e_projectile_release']:.0f} J, the rest strain "
-        f"energy stored in the deposit); friction work at the end {e['w_friction_final']:.0f} J; largest "
-        f"excess of the total over the input {100 * e['max_excess']:.2f} %; kinetic energy against "
-        f"LIGGGHTS's own total: {e['ke_check']:.1e} (relative).",
+        f"energy stored in the deposit); friction work at the end {e['w_friction_final']:.0f} J; "
+        f"energy injected by the stiffness change of LIGGGHTS's tangential spring (largest) "
+        f"{100 * e.get('spring_source_max', float('nan')):.2f} % of the input; largest excess of the total "
+        f"over input + that source {100 * e['max_excess']:.2f} % (without it "
+        f"{100 * e.get('max_excess_uncorrected', float('nan')):.2f} %); kinetic energy against LIGGGHTS's "
+        f"own total: {e['ke_check']:.1e} (relative).",
+        f"- The spring-source term is integrated between dump frames: with `dump_every` = "
+        f"{run['params']['DUMP_EVERY']} it is an estimate (it closes the budget at 1-2 steps; see "
+        "`postproc/README.md`).",
     ]
     return "\n".join(lines) + "\n"
 
