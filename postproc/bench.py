@@ -21,8 +21,10 @@ P5 sweeps      N impacts on one deposit: N/2 pairs of parallel 1-rank runs vs N 
                2-rank runs.
 
 Synthetic dump: the paper frames tiled ``--tiles`` times side by side (ids offset per tile,
-x shifted by the box width, only the centre tile keeps the projectile, side walls off), cycled
-over a few source frames with increasing steps: the same text layout and formats as the decks.
+x shifted by the box width, only the centre tile keeps the projectile, side walls off), a few
+consecutive source frames played forth and back with increasing steps (so the energy budget
+stays consistent and the pipeline's stability check accepts it): the same text layout and
+number formats as the decks.
 """
 
 from __future__ import annotations
@@ -276,8 +278,14 @@ def write_synthetic(src: Path, dst: Path, tiles: int, target_bytes: float, n_sou
     pr = DumpReader(src / "particles.dump", PARTICLE_COLUMNS)
     cr = DumpReader(src / "contacts.dump", CONTACT_COLUMNS)
     csteps = {int(s): k for k, s in enumerate(cr.steps)}
-    # step 0 (release) first, then frames spread over the run
-    picks = np.unique(np.r_[0, np.linspace(1, len(pr) - 1, n_source - 1).astype(int)])
+    # n_source consecutive frames from a third of the run, played forth and back
+    # (0, 1, .., n-1, n-2, .., 1, 0, 1, ..): every transition is one between two consecutive
+    # real frames, so the energy budget and its spring-source integral stay consistent and the
+    # stability check of the pipeline accepts the run.
+    n_source = max(2, min(n_source, len(pr)))
+    start = min(len(pr) // 3, len(pr) - n_source)
+    picks = np.arange(start, start + n_source)
+    order = list(range(n_source)) + list(range(n_source - 2, 0, -1))
     bodies = []
     half = tiles // 2
     for k in picks:
@@ -303,7 +311,7 @@ def write_synthetic(src: Path, dst: Path, tiles: int, target_bytes: float, n_sou
     frames = 0
     with open(dst / "particles.dump", "wb") as fp, open(dst / "contacts.dump", "wb") as fc:
         while written < target_bytes or frames < 2:
-            npart, pbody, ncont, cbody = bodies[frames % len(bodies)]
+            npart, pbody, ncont, cbody = bodies[order[frames % len(order)]]
             step = frames * every
             a = _frame_header(step, npart, "atoms", box) + pbody
             b = _frame_header(step, ncont, "entries", box) + cbody
