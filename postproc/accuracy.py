@@ -26,8 +26,8 @@ reference unless said otherwise:
 * ``openings``, ``weak_to_strong``, ``strong_to_weak``: last row per crown of
   ``crowns.parquet`` ``openings_cum`` / ``weak_to_strong_cum`` / ``strong_to_weak_cum``, max
   over the crowns present in both whose reference count is at least ``min_count``;
-* ``openings_stop_time``: ``crowns[k].openings_stop_time``, max over the crowns whose
-  reference openings count is at least ``min_count``;
+* ``openings_stop_time``: ``crowns[k].openings_stop_time``, max over the crowns present in
+  both whose reference openings count is at least ``min_count``;
 * ``restitution``: ``projectile.restitution_normal``;
 * ``energy_excess``: ``energy.max_excess`` of the variant itself, an absolute number (the
   largest relative energy surplus, <= 0 physically), not compared with the reference.
@@ -76,6 +76,8 @@ METRIC_GROUPS = {
     "projectile restitution": ("restitution",),
     "energy excess (absolute)": ("energy_excess",),
 }
+#: Per-contact event metrics: chaotic (they diverge between trajectories that differ at all).
+EVENT_METRICS = ("openings", "weak_to_strong", "strong_to_weak", "openings_stop_time")
 _COUNTS = {"openings": "openings_cum", "weak_to_strong": "weak_to_strong_cum",
            "strong_to_weak": "strong_to_weak_cum"}
 
@@ -108,6 +110,7 @@ class Study:
     min_count: int = 100
     tolerance: float = 0.02
     docs: bool = False
+    timing_repeats: int = 1
     scenes: dict[str, dict[str, Any]] = field(default_factory=dict)  # run key -> scene
 
     @property
@@ -236,7 +239,8 @@ def load_study(config: Mapping[str, Any], source: str = "config", scene_dir: Pat
     return Study(acc["scene"], acc.get("out", "results/accuracy"), float(acc["t_end"]),
                  acc.get("dt_hertz_fraction"), defaults, variants,
                  int(acc.get("min_crown_grains", 20)), int(acc.get("min_count", 100)),
-                 float(acc.get("tolerance", 0.02)), bool(acc.get("docs", False)), scenes)
+                 float(acc.get("tolerance", 0.02)), bool(acc.get("docs", False)),
+                 int(acc.get("timing_repeats", 1)), scenes)
 
 
 # --------------------------------------------------------------------------- metrics
@@ -296,11 +300,11 @@ def metric_errors(var: Mapping[str, Any], ref: Mapping[str, Any], var_crowns: pd
         if col not in rf:
             out[name] = math.nan
             continue
-        ks = [k for k in rf.index if rf.at[k, col] >= min_count]
+        ks = [k for k in rf.index if rf.at[k, col] >= min_count and k in vf.index]
         out[name] = _max_or_nan([rel_error(vf[col].get(k), rf.at[k, col]) if col in vf else math.inf
                                  for k in ks])
     if "openings_cum" in rf:
-        ks = [k for k in rf.index if rf.at[k, "openings_cum"] >= min_count and k in rc]
+        ks = [k for k in rf.index if rf.at[k, "openings_cum"] >= min_count and k in rc and k in vc]
         out["openings_stop_time"] = _max_or_nan(
             [rel_error(vc.get(k, {}).get("openings_stop_time"), rc[k].get("openings_stop_time")) for k in ks])
     else:
@@ -320,27 +324,26 @@ def worst(errors: Mapping[str, float]) -> tuple[str | None, float]:
     return max(items, key=lambda kv: kv[1])
 
 
-def within(errors: Mapping[str, float], tolerance: float) -> bool:
+def within(errors: Mapping[str, float], tolerance: float, metrics: Sequence[str] = METRICS) -> bool:
     """Every defined metric within ``tolerance`` (the energy excess as an absolute bound)."""
-    return all(math.isnan(errors[m]) or errors[m] <= tolerance for m in METRICS if m in errors)
+    return all(math.isnan(errors[m]) or errors[m] <= tolerance for m in metrics if m in errors)
 
 
 # --------------------------------------------------------------------------- costs
 
 def read_benchmark(path: Path) -> dict[str, float]:
-    """Wall ``s``, ``cpu_time`` (s) and ``max_rss`` (MB) of a Snakemake benchmark file (NaN if absent)."""
+    """Wall ``s`` and ``cpu_time`` (s, medians over the repeats) and ``max_rss`` (MB, max) of a
+    Snakemake benchmark file (NaN if absent), and the number of repeats ``n``."""
     path = Path(path)
     if not path.is_file():
-        return {"s": math.nan, "cpu_time": math.nan, "max_rss": math.nan}
-    row = pd.read_csv(path, sep="\t").iloc[-1]
+        return {"s": math.nan, "cpu_time": math.nan, "max_rss": math.nan, "n": 0}
+    rows = pd.read_csv(path, sep="\t")
 
-    def num(key: str) -> float:
-        try:
-            return float(row[key])
-        except (KeyError, TypeError, ValueError):
-            return math.nan
+    def col(key: str) -> pd.Series:
+        return pd.to_numeric(rows[key], errors="coerce") if key in rows else pd.Series([math.nan])
 
-    return {"s": num("s"), "cpu_time": num("cpu_time"), "max_rss": num("max_rss")}
+    return {"s": float(col("s").median()), "cpu_time": float(col("cpu_time").median()),
+            "max_rss": float(col("max_rss").max()), "n": int(len(rows))}
 
 
 def dump_bytes(impact_dir: Path) -> int:
@@ -376,6 +379,8 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
         ana = read_benchmark(run_dir / "benchmark_analyse.tsv")
         s = v["setting"]
         worst_metric, worst_error = worst(errors)
+        smooth = {m: e for m, e in errors.items() if m not in EVENT_METRICS}
+        worst_metric_ne, worst_error_ne = worst(smooth)
         row = {"family": v["family"], "variant": value_label(v["family"], v["value"]),
                "is_reference": bool(v["is_reference"]), "run": v["key"], "reference": v["reference_key"],
                "dt_fraction": s["dt_fraction"], "dump_every": s["dump_every"], "g_scale": s["g_scale"],
@@ -385,9 +390,11 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
                "energy_excess": errors["energy_excess"],
                "worst_metric": worst_metric, "worst_error": worst_error,
                "within_tolerance": within(errors, manifest["tolerance"]),
+               "worst_metric_no_events": worst_metric_ne, "worst_error_no_events": worst_error_ne,
+               "within_tolerance_no_events": within(smooth, manifest["tolerance"]),
                "liggghts_s": imp["s"], "liggghts_cpu_s": imp["cpu_time"], "liggghts_max_rss_mb": imp["max_rss"],
                "analyse_s": ana["s"], "analyse_cpu_s": ana["cpu_time"], "analyse_max_rss_mb": ana["max_rss"],
-               "dump_bytes": dump_bytes(run_dir / "impact")}
+               "timing_repeats": imp["n"], "dump_bytes": dump_bytes(run_dir / "impact")}
         row["total_s"] = row["liggghts_s"] + row["analyse_s"]
         rows.append(row)
     table = pd.DataFrame(rows)
@@ -428,30 +435,33 @@ def _setting_text(r: Any) -> str:
             f"{r.length_rm:g} x {r.depth_rm:g} Rm")
 
 
-def cheapest_sentence(table: pd.DataFrame, tolerance: float) -> str:
-    """Which non-reference setting is cheapest within ``tolerance`` on every metric, in numbers."""
+def cheapest_sentence(table: pd.DataFrame, tolerance: float, events: bool = True) -> str:
+    """Which non-reference setting is cheapest within ``tolerance`` on every metric, in numbers
+    (``events=False``: on every metric but the per-contact event ones, :data:`EVENT_METRICS`)."""
+    sfx = "" if events else "_no_events"
+    what = "every metric" if events else "every metric but the event counts and the openings stop time"
     cands = table[~table["is_reference"]]
     tol = f"{100 * tolerance:g} %"
-    ok = cands[cands["within_tolerance"]]
+    ok = cands[cands[f"within_tolerance{sfx}"].astype(bool)]
     refs = table[table["is_reference"]].set_index("family")
-    if len(ok):
-        r = ok.sort_values("total_s").iloc[0]
+
+    def numbers(r: Any) -> str:
         ref = refs.loc[r.family]
-        return (f"Of the {len(cands)} non-reference variants, {len(ok)} stay within {tol} of their "
-                f"family's reference on every metric; the cheapest is {r.family} = {r.variant} "
-                f"({_setting_text(r)}): worst error {_pct(r.worst_error)} ({r.worst_metric}), "
+        return (f"{r.family} = {r.variant} ({_setting_text(r)}): worst error "
+                f"{_pct(getattr(r, f'worst_error{sfx}'))} ({getattr(r, f'worst_metric{sfx}')}), "
                 f"{r.total_s:.1f} s of LIGGGHTS + post-processing against {ref.total_s:.1f} s for its "
                 f"reference ({r.family} = {ref.variant}), {r.speedup_vs_reference:.1f}x faster.")
-    valid = cands[cands["worst_error"].notna()]
+
+    if len(ok):
+        r = next(ok.sort_values("total_s").itertuples())
+        return (f"Of the {len(cands)} non-reference variants, {len(ok)} stay within {tol} of their "
+                f"family's reference on {what}; the cheapest is {numbers(r)}")
+    valid = cands[cands[f"worst_error{sfx}"].notna()]
     if not len(valid):
         return f"No non-reference variant has a defined error: nothing to compare within {tol}."
-    r = valid.sort_values(["worst_error", "total_s"]).iloc[0]
-    ref = refs.loc[r.family]
+    r = next(valid.sort_values([f"worst_error{sfx}", "total_s"]).itertuples())
     return (f"None of the {len(cands)} non-reference variants stays within {tol} of its family's "
-            f"reference on every metric; the closest is {r.family} = {r.variant} ({_setting_text(r)}): "
-            f"worst error {_pct(r.worst_error)} ({r.worst_metric}), {r.total_s:.1f} s of LIGGGHTS + "
-            f"post-processing against {ref.total_s:.1f} s for its reference ({r.family} = {ref.variant}), "
-            f"{r.speedup_vs_reference:.1f}x faster.")
+            f"reference on {what}; the closest is {numbers(r)}")
 
 
 def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 110) -> Path:
@@ -525,6 +535,8 @@ benchmark measurements on a shared 2-core machine (noisy; each timed job had bot
 
 **{cheapest_sentence(table, manifest['tolerance'])}**
 
+{cheapest_sentence(table, manifest['tolerance'], events=False)}
+
 DEM granular flows are chaotic: a different dt (or G, or sample) gives a different sequence of
 contacts, so per-contact event counts diverge between such variants even when the energy
 propagation agrees. The dump family changes only the sampling of the same trajectory.
@@ -546,7 +558,8 @@ def write_report(manifest_path: Path, out: Path, docs: Path | None = None,
     atomic_write_text(out / "accuracy.csv", table.to_csv(index=False))
     written["csv"] = out / "accuracy.csv"
     md = (f"# Accuracy study: {manifest['scene']}, t_end {manifest['t_end']:g} s\n\n"
-          f"{cheapest_sentence(table, manifest['tolerance'])}\n\n{markdown_table(table)}")
+          f"{cheapest_sentence(table, manifest['tolerance'])}\n\n"
+          f"{cheapest_sentence(table, manifest['tolerance'], events=False)}\n\n{markdown_table(table)}")
     atomic_write_text(out / "accuracy.md", md)
     written["md"] = out / "accuracy.md"
     written["png"] = pareto_figure(table, out / "pareto.png", manifest["tolerance"])

@@ -72,11 +72,17 @@ def test_missing_values() -> None:
     # no crown with enough grains: the KE-peak errors are undefined, and skipped by within()
     err = acc.metric_errors(REF, REF, REF_CROWNS, REF_CROWNS, 1000, 100)
     assert math.isnan(err["ke_peak"]) and acc.within(err, 0.02)
+    # a smaller sample lacks the outer crown: only crowns present in both count
+    small = VAR_CROWNS[VAR_CROWNS["crown"] < 2]
+    err = acc.metric_errors(VAR, REF, small, REF_CROWNS, 20, 100)
+    assert math.isnan(err["strong_to_weak"]) and err["openings"] == pytest.approx(0.2)
 
 
 def _row(family, variant, ref, total, worst_error, ok):
     return {"family": family, "variant": variant, "is_reference": ref, "total_s": total,
             "worst_error": worst_error, "worst_metric": "ke_peak", "within_tolerance": ok,
+            "worst_error_no_events": worst_error, "worst_metric_no_events": "ke_peak",
+            "within_tolerance_no_events": ok,
             "dt_fraction": 0.1, "dump_every": 100, "g_scale": 1, "length_rm": 100, "depth_rm": 50}
 
 
@@ -91,6 +97,7 @@ def test_cheapest_sentence() -> None:
     table.loc[1, "within_tolerance"] = False
     text = acc.cheapest_sentence(table, 0.02)
     assert text.startswith("None of the 2") and "closest is dump_every = 100" in text
+    assert "every metric but the event counts" in acc.cheapest_sentence(table, 0.02, events=False)
 
 
 def test_tiny_study_plan() -> None:

@@ -26,4 +26,5 @@ accuracy:
   min_crown_grains: 20   # crowns with fewer grains are left out of the per-crown errors
   min_count: 100         # event counts: only crowns whose reference count is >= 100
   tolerance: 0.02
+  timing_repeats: 3      # each impact and analyse job runs 3 times; costs are medians
   docs: true

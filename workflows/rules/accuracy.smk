@@ -43,7 +43,7 @@ rule accuracy_impact:
     log:
         f"{ACC_OUT}/runs/{{acckey}}/impact/liggghts.log",
     benchmark:
-        f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv"
+        repeat(f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv", ACC.timing_repeats if ACC else 1)
     wildcard_constraints:
         acckey=ACC_KEYS,
     params:
@@ -65,7 +65,7 @@ rule accuracy_analyse:
     log:
         f"{ACC_OUT}/runs/{{acckey}}/tables/analyse.log",
     benchmark:
-        f"{ACC_OUT}/runs/{{acckey}}/benchmark_analyse.tsv"
+        repeat(f"{ACC_OUT}/runs/{{acckey}}/benchmark_analyse.tsv", ACC.timing_repeats if ACC else 1)
     wildcard_constraints:
         acckey=ACC_KEYS,
     params:
