@@ -111,6 +111,7 @@ class Study:
     tolerance: float = 0.02
     docs: bool = False
     timing_repeats: int = 1
+    dump_fixed_time: bool = True
     scenes: dict[str, dict[str, Any]] = field(default_factory=dict)  # run key -> scene
 
     @property
@@ -150,7 +151,7 @@ class Study:
         return {"scene": self.scene_name, "out": self.out, "t_end": self.t_end,
                 "dt_hertz_fraction": self.dt_hertz_fraction, "defaults": self.defaults,
                 "min_crown_grains": self.min_crown_grains, "min_count": self.min_count,
-                "tolerance": self.tolerance,
+                "tolerance": self.tolerance, "dump_fixed_time": self.dump_fixed_time,
                 "variants": [asdict(v) for v in self.variants],
                 "deposits": {k: deposit_label(self.setting_of(k)) for k in self.run_keys}}
 
@@ -240,7 +241,7 @@ def load_study(config: Mapping[str, Any], source: str = "config", scene_dir: Pat
                  acc.get("dt_hertz_fraction"), defaults, variants,
                  int(acc.get("min_crown_grains", 20)), int(acc.get("min_count", 100)),
                  float(acc.get("tolerance", 0.02)), bool(acc.get("docs", False)),
-                 int(acc.get("timing_repeats", 1)), scenes)
+                 int(acc.get("timing_repeats", 1)), bool(acc.get("dump_fixed_time", True)), scenes)
 
 
 # --------------------------------------------------------------------------- metrics
@@ -470,6 +471,7 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from postproc.tables import _atomic
 
@@ -490,7 +492,9 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(title, fontsize=9)
-        ax.grid(True, which="both", lw=0.3)
+        ax.grid(True, which="major", lw=0.3)
+        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     for ax in axes[-1]:
         ax.set_xlabel("wall time, LIGGGHTS + analyse [s]")
     for ax in axes[:, 0]:
@@ -537,9 +541,27 @@ benchmark measurements on a shared 2-core machine (noisy; each timed job had bot
 
 {cheapest_sentence(table, manifest['tolerance'], events=False)}
 
-DEM granular flows are chaotic: a different dt (or G, or sample) gives a different sequence of
-contacts, so per-contact event counts diverge between such variants even when the energy
-propagation agrees. The dump family changes only the sampling of the same trajectory.
+Reading the table:
+
+* DEM granular flows are chaotic: a different dt (or G, or sample) gives a different sequence
+  of contacts, so per-contact event counts (openings, transfers) diverge between such variants
+  even when the energy propagation agrees; their errors are the divergence of two equally valid
+  trajectories, not a convergence error. The dump family changes only the sampling of one
+  trajectory: there, events between two frames are missed, and counts fall as dumps get sparser.
+* The dt and G families {"keep the defaults' dump interval in physical time, so their KE peaks fall on the same frames" if manifest.get("dump_fixed_time", True) else "dump every dump_every steps, so their sampling in time changes with dt"}.
+  A KE-peak time is known to one dump interval: at {_fmt(d['dump_every'])} steps that is a large part of
+  the few-ms peak times of the inner crowns, which the dump family shows.
+* Per-crown errors are the max over crowns, often set by an outer, low-energy crown; the
+  projectile's normal restitution is small (a few %), so its relative error is large in absolute terms.
+* The openings do not stop within {manifest['t_end']:g} s: `openings_stop_time` (99 % of the final
+  count) is then close to t_end in every run, and its small errors say little.
+* `energy excess` is the largest (e_total - e_input) / e_input of the variant (0 at release, so
+  0 means no surplus ever); it is absolute, not relative to the reference.
+* Costs: LIGGGHTS and `postproc analyse` wall times are medians over
+  {int(table["timing_repeats"].max()) if "timing_repeats" in table else 1} repetition(s), CPU is
+  their sum, RSS the larger peak; "dumps" is what the run wrote (particles, contacts, projectile).
+  speed-up = reference wall time / variant wall time (LIGGGHTS + analyse). The G family's extra
+  deposits (one per G) are not counted in the rows.
 
 {markdown_table(table)}
 ![error vs wall time]({png_name})
