@@ -77,6 +77,52 @@ class Results:
     tables: dict[str, pd.DataFrame] = field(default_factory=dict)
 
 
+class _Rows:
+    """Per-frame rows of one analysis, stored in growing numpy blocks (8 bytes per value).
+
+    Same values and dtypes as stacking the rows at the end (``numpy.vstack`` of the crown rows,
+    ``numpy.asarray(..., dtype=float)`` of the scalars), without keeping a Python dict and a
+    small array per frame: the accumulated results stay a few bytes per value whatever the
+    number of frames.
+    """
+
+    def __init__(self, scalar: bool) -> None:
+        self.scalar = scalar
+        self.keys: list[str] | None = None
+        self.bufs: dict[str, np.ndarray] = {}
+        self.n = 0
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        if self.keys is None:
+            self.keys = list(row)
+            for key in self.keys:
+                value = np.asarray(row[key], dtype=float if self.scalar else None)
+                self.bufs[key] = np.empty((64,) + value.shape, dtype=value.dtype)
+        if self.n == len(next(iter(self.bufs.values()), ())):
+            cap = max(64, int(self.n * 1.5))
+            for key, buf in self.bufs.items():
+                grown = np.empty((cap,) + buf.shape[1:], dtype=buf.dtype)
+                grown[: self.n] = buf[: self.n]
+                self.bufs[key] = grown
+        for key in self.keys:
+            value = row[key]
+            buf = self.bufs[key]
+            if not self.scalar:
+                value = np.asarray(value)
+                if value.shape != buf.shape[1:]:
+                    raise ValueError(f"row '{key}' has shape {value.shape}, expected {buf.shape[1:]}")
+                if not np.can_cast(value.dtype, buf.dtype, casting="safe"):
+                    buf = buf.astype(np.result_type(buf.dtype, value.dtype))
+                    self.bufs[key] = buf
+            buf[self.n] = value
+        self.n += 1
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        if not self.keys:
+            return {}
+        return {key: self.bufs[key][: self.n] for key in self.keys}
+
+
 class AnalysisBase:
     """Base class: subclasses fill ``self._crowns`` / ``self._sample`` rows per frame.
 
@@ -89,8 +135,8 @@ class AnalysisBase:
 
     def __init__(self) -> None:
         self._results: Results | None = None
-        self._crown_rows: list[dict[str, np.ndarray]] = []
-        self._sample_rows: list[dict[str, float]] = []
+        self._crown_rows = _Rows(scalar=False)
+        self._sample_rows = _Rows(scalar=True)
         self.context: RunContext | None = None
 
     @property
@@ -105,7 +151,7 @@ class AnalysisBase:
         """Reset and prepare for a pass over the frames."""
         self.context = context
         self._results = None
-        self._crown_rows, self._sample_rows = [], []
+        self._crown_rows, self._sample_rows = _Rows(scalar=False), _Rows(scalar=True)
         self._prepare(context)
 
     def single_frame(self, state: FrameState) -> None:
@@ -117,12 +163,8 @@ class AnalysisBase:
     def conclude(self) -> None:
         """Stack the per-frame rows into :attr:`results`."""
         res = Results()
-        if self._crown_rows and self._crown_rows[0]:
-            for key in self._crown_rows[0]:
-                res.crowns[key] = np.vstack([row[key] for row in self._crown_rows])
-        if self._sample_rows and self._sample_rows[0]:
-            for key in self._sample_rows[0]:
-                res.sample[key] = np.asarray([row[key] for row in self._sample_rows], dtype=float)
+        res.crowns.update(self._crown_rows.arrays())
+        res.sample.update(self._sample_rows.arrays())
         self._conclude(res)
         self._results = res
 
