@@ -493,6 +493,7 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
         ax.set_yscale("log")
         ax.set_title(title, fontsize=9)
         ax.grid(True, which="major", lw=0.3)
+        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     for ax in axes[-1]:
@@ -510,8 +511,34 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
     return Path(path)
 
 
-def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str) -> str:
+def reference_facts(manifest: Mapping[str, Any], root: Path = Path(".")) -> dict[str, float]:
+    """Numbers the docs quote: the earliest openings stop time of the references' crowns as a
+    fraction of t_end, and the projectile's normal restitution in the references."""
+    out = Path(root) / manifest["out"]
+    stops, rest = [], []
+    for key in sorted({v["reference_key"] for v in manifest["variants"]}):
+        summary = json.loads((out / "runs" / key / "tables" / "summary.json").read_text())
+        stops += [c["openings_stop_time"] for c in summary.get("crowns", []) if c.get("openings_stop_time")]
+        r = summary.get("projectile", {}).get("restitution_normal")
+        if r is not None:
+            rest.append(r)
+    return {"stop_fraction_min": min(stops) / manifest["t_end"] if stops else math.nan,
+            "restitution_min": min(rest) if rest else math.nan,
+            "restitution_max": max(rest) if rest else math.nan}
+
+
+def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
+              facts: Mapping[str, float] | None = None) -> str:
     """docs/accuracy.md: generated, not hand-edited."""
+    facts = facts or {}
+    stop = facts.get("stop_fraction_min", math.nan)
+    stop_note = (f"In the references every crown's `openings_stop_time` (99 % of its count at t_end) is at "
+                 f"least {100 * stop:.0f} % of t_end = {manifest['t_end']:g} s: the openings have not stopped "
+                 f"by t_end, and this metric's small errors say little." if stop >= 0.8 else
+                 f"`openings_stop_time` is the time at which a crown reaches 99 % of its count at t_end "
+                 f"(earliest in the references: {100 * stop:.0f} % of t_end).")
+    rest = (f" ({facts['restitution_min']:.3g} to {facts['restitution_max']:.3g} in the references)"
+            if math.isfinite(facts.get("restitution_min", math.nan)) else "")
     d = manifest["defaults"]
     size = "x".join(_fmt(s) for s in d["size_rm"])
     hertz = manifest.get("dt_hertz_fraction")
@@ -552,9 +579,9 @@ Reading the table:
   A KE-peak time is known to one dump interval: at {_fmt(d['dump_every'])} steps that is a large part of
   the few-ms peak times of the inner crowns, which the dump family shows.
 * Per-crown errors are the max over crowns, often set by an outer, low-energy crown; the
-  projectile's normal restitution is small (a few %), so its relative error is large in absolute terms.
-* The openings do not stop within {manifest['t_end']:g} s: `openings_stop_time` (99 % of the final
-  count) is then close to t_end in every run, and its small errors say little.
+  projectile's normal restitution is small{rest}, so a small change in it is a large
+  relative error.
+* {stop_note}
 * `energy excess` is the largest (e_total - e_input) / e_input of the variant (0 at release, so
   0 means no surplus ever); it is absolute, not relative to the reference.
 * Costs: LIGGGHTS and `postproc analyse` wall times are medians over
@@ -587,8 +614,9 @@ def write_report(manifest_path: Path, out: Path, docs: Path | None = None,
     written["png"] = pareto_figure(table, out / "pareto.png", manifest["tolerance"])
     if docs is not None:
         docs = Path(docs)
-        written["docs_png"] = pareto_figure(table, docs / "accuracy_pareto.png", manifest["tolerance"], dpi=60)
-        atomic_write_text(docs / "accuracy.md", docs_text(table, manifest, "accuracy_pareto.png"))
+        written["docs_png"] = pareto_figure(table, docs / "accuracy_pareto.png", manifest["tolerance"], dpi=80)
+        atomic_write_text(docs / "accuracy.md", docs_text(table, manifest, "accuracy_pareto.png",
+                                                           reference_facts(manifest, root)))
         written["docs_md"] = docs / "accuracy.md"
     return written
 
