@@ -455,7 +455,8 @@ def cheapest_sentence(table: pd.DataFrame, tolerance: float, events: bool = True
 
     if len(ok):
         r = next(ok.sort_values("total_s").itertuples())
-        return (f"Of the {len(cands)} non-reference variants, {len(ok)} stay within {tol} of their "
+        verb = "stays" if len(ok) == 1 else "stay"
+        return (f"Of the {len(cands)} non-reference variants, {len(ok)} {verb} within {tol} of their "
                 f"family's reference on {what}; the cheapest is {numbers(r)}")
     valid = cands[cands[f"worst_error{sfx}"].notna()]
     if not len(valid):

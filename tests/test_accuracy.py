@@ -92,7 +92,7 @@ def test_cheapest_sentence() -> None:
                           _row("dump_every", "2000", False, 8.0, 0.3, False)])
     table["speedup_vs_reference"] = 40.0 / table["total_s"]
     text = acc.cheapest_sentence(table, 0.02)
-    assert "1 stay within 2 %" in text and "dump_every = 100" in text
+    assert "1 stays within 2 %" in text and "dump_every = 100" in text
     assert "10.0 s" in text and "40.0 s" in text and "4.0x faster" in text
     table.loc[1, "within_tolerance"] = False
     text = acc.cheapest_sentence(table, 0.02)
@@ -182,9 +182,8 @@ def test_bad_study_config_stops_the_workflow_with_one_line(tmp_path: Path) -> No
 
 
 @pytest.mark.liggghts
-@pytest.mark.slow
 def test_tiny_study_end_to_end() -> None:
-    """The real tiny target (about 2 min on 2 cores): every row has errors and costs."""
+    """The real tiny target (about 35 s on 2 cores): every row has errors and costs."""
     proc = _snakemake("--cores", "2", "accuracy", "--configfile", str(TINY))
     assert proc.returncode == 0, proc.stderr[-3000:]
     table = pd.read_csv(REPO / "results" / "accuracy-tiny" / "accuracy.csv")
