@@ -397,6 +397,9 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
                "analyse_s": ana["s"], "analyse_cpu_s": ana["cpu_time"], "analyse_max_rss_mb": ana["max_rss"],
                "timing_repeats": imp["n"], "dump_bytes": dump_bytes(run_dir / "impact")}
         row["total_s"] = row["liggghts_s"] + row["analyse_s"]
+        dep = manifest.get("deposits", {}).get(v["key"])
+        row["deposit"] = dep
+        row["deposit_s"] = read_benchmark(out / "deposits" / dep / "benchmark.tsv")["s"] if dep else math.nan
         rows.append(row)
     table = pd.DataFrame(rows)
     ref_total = table[table["is_reference"]].set_index("family")["total_s"]
@@ -532,6 +535,8 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
               facts: Mapping[str, float] | None = None) -> str:
     """docs/accuracy.md: generated, not hand-edited."""
     facts = facts or {}
+    deps = table.drop_duplicates("deposit").dropna(subset=["deposit"])
+    deposits = ", ".join(f"G x{r.g_scale:g} {r.deposit_s:.0f} s" for r in deps.sort_values("g_scale").itertuples())
     stop = facts.get("stop_fraction_min", math.nan)
     stop_note = (f"In the references every crown's `openings_stop_time` (99 % of its count at t_end) is at "
                  f"least {100 * stop:.0f} % of t_end = {manifest['t_end']:g} s: the openings have not stopped "
@@ -588,8 +593,8 @@ Reading the table:
 * Costs: LIGGGHTS and `postproc analyse` wall times are medians over
   {int(table["timing_repeats"].max()) if "timing_repeats" in table else 1} repetition(s), CPU is
   their sum, RSS the larger peak; "dumps" is what the run wrote (particles, contacts, projectile).
-  speed-up = reference wall time / variant wall time (LIGGGHTS + analyse). The G family's extra
-  deposits (one per G) are not counted in the rows.
+  speed-up = reference wall time / variant wall time (LIGGGHTS + analyse). The deposits are
+  not counted in the rows (one per G, shared by the other families): {deposits}.
 
 {markdown_table(table)}
 ![error vs wall time]({png_name})
