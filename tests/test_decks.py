@@ -122,3 +122,23 @@ def test_impact_deck_records_its_parameters_first(small_impact: Path) -> None:
     params, units, _ = parse_params(small_impact / "params.txt")
     assert params["V"] == 20 and units["V"] == "m/s"
     assert params["dt"] == pytest.approx(min(0.1 * params["t_rayleigh"], 0.05 * params["t_hertz"]), rel=1e-12)
+
+
+def test_run_ends_once_the_grains_kinetic_energy_has_decayed(small_deposit: Path, tmp_path: Path) -> None:
+    # the grains' KE rises to ~1e4 J at impact and decays by friction; 2000 J is crossed in 0.1 s
+    run_deck("decks/impact.lig", tmp_path, DEPOSIT=small_deposit / "deposit.restart", T_END=1.0,
+             KE_END=2000, DUMP_EVERY=100, CHECKPOINT=0, DUMP_CONTACTS=0, L_RM=40, D_RM=20)
+    params, _, _ = parse_params(tmp_path / "params.txt")
+    assert params["end_reason"] == "ke_end"
+    assert params["last_step"] < params["n_steps"]
+    names, values = last_frame(tmp_path / "final.dump")
+    p = {n: values[:, i] for i, n in enumerate(names)}
+    grains = p["type"] == 1
+    v2 = p["vx"] ** 2 + p["vy"] ** 2
+    ke = 0.5 * np.sum(p["mass"][grains] * v2[grains]) + 0.5 * np.sum(
+        0.4 * p["mass"][grains] * p["radius"][grains] ** 2 * p["omegaz"][grains] ** 2)
+    assert ke < 2000
+    # it stopped at an end check, which is also an output step: projectile.txt ends there
+    steps = [int(l.split()[0]) for l in (tmp_path / "projectile.txt").read_text().splitlines()
+             if l and not l.startswith("#")]
+    assert steps[-1] == params["last_step"]
