@@ -16,8 +16,9 @@ large binary chunks with :meth:`bytes.find` (no per-line Python loop), then pars
 time from its byte range. Two interchangeable parsers give bit-identical float64 tables:
 
 * ``"fast"``: the compiled :mod:`postproc.io._fastparse` (C, built by ``pip install -e .``),
-  one pass over the bytes, no per-frame Python objects besides the output array; about 10x
-  the throughput of pandas on the dumps (``python -m postproc.bench``);
+  one pass over the bytes (8 digits per step), no per-frame Python objects besides the output
+  array; 3-3.6x the throughput of the pandas path on the paper dumps, 5-7 M rows/s
+  (docs/benchmarks.md, ``python -m postproc.bench``);
 * ``"pandas"``: ``pandas.read_csv`` (C engine) per frame, the fallback when the extension is not
   built, also selectable with the environment variable ``POSTPROC_PARSER=pandas``.
 
