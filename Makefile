@@ -5,7 +5,7 @@ SNAKEMAKE := .venv/bin/snakemake
 PYTHON := .venv/bin/python
 CORES ?= 2
 
-.PHONY: setup demo paper test lint bench accuracy docs clean
+.PHONY: setup demo paper test lint bench bench-quick accuracy docs clean
 setup:
 	@bash scripts/setup.sh
 
@@ -24,6 +24,9 @@ lint: setup
 # performance figures -> docs/benchmarks.md (see postproc/bench.py)
 bench: setup
 	$(PYTHON) -m postproc.bench
+
+bench-quick: setup
+	$(PYTHON) -m postproc.bench --quick
 
 # accuracy against cost -> results/accuracy/, docs/accuracy.md (about an hour)
 accuracy: setup

@@ -17,7 +17,8 @@ fi
 
 PYTHON=${PYTHON:-python3}
 stamp=.venv/.installed
-want=$(cat requirements.lock pyproject.toml | sha256sum | cut -d' ' -f1)
+# the compiled dump parser is part of the install: its source and build file count too
+want=$(cat requirements.lock pyproject.toml setup.py postproc/io/_fastparse.c | sha256sum | cut -d' ' -f1)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
     echo "setup: creating .venv with the pinned dependencies of requirements.lock"
     [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
@@ -25,4 +26,7 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
     .venv/bin/python -m pip install -q -r requirements.lock
     .venv/bin/python -m pip install -q --no-deps -e .
     echo "$want" > "$stamp"
+fi
+if ! .venv/bin/python -c "from postproc.io.dump import fast_parser_available as f; raise SystemExit(not f())" 2>/dev/null; then
+    echo "setup: warning: the compiled dump parser is not built; postproc uses its numpy/pandas parser (same tables, slower)" >&2
 fi
