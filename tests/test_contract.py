@@ -68,3 +68,12 @@ def test_deck_readme_tables_are_generated_from_the_params() -> None:
     proc = subprocess.run([sys.executable, "scripts/gen_deck_docs.py", "--check"], cwd=REPO,
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_readme_sections_are_generated_from_docs() -> None:
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "scripts/gen_readme.py", "--check"], cwd=REPO,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
