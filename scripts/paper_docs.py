@@ -39,8 +39,14 @@ def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
         lines.append(f"| {c['h'] / rm:.0f} | {_fmt(c.get('ke_peak_time', 0) * 1e3, '.2f')} | "
                      f"{_fmt(c.get('ke_peak'), '.4g')} | {c.get('openings_final', 'n/a')} | "
                      f"{_fmt(c.get('openings_stop_time'), '.2f')} |")
+    t_run = run["params"]["last_step"] * run["dt"]
+    late = [c for c in summary["crowns"] if (c.get("openings_stop_time") or 0) > 0.9 * t_run]
     lines += [
         "",
+        "Openings stop = the earliest time after which a crown's cumulative openings grow by less "
+        "than 1 % of their final value" + (f"; in {len(late)} of {len(summary['crowns'])} crowns it is "
+                                          f"within the last 10 % of the {t_run:.1f} s run, i.e. openings "
+                                          "have not stopped yet" if late else "") + ".",
         f"- Front speed (fit of KE-peak time against crown distance): **{_fmt(f.get('speed'), '.0f')} m/s**.",
         f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, rebound at "
         f"{_fmt(p['rebound_time'] * 1e3, '.1f')} ms with v = ({_fmt(p['v_out'][0], '.3f')}, "
