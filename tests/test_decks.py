@@ -142,3 +142,38 @@ def test_run_ends_once_the_grains_kinetic_energy_has_decayed(small_deposit: Path
     steps = [int(l.split()[0]) for l in (tmp_path / "projectile.txt").read_text().splitlines()
              if l and not l.startswith("#")]
     assert steps[-1] == params["last_step"]
+
+
+def test_3d_variant_deposits_and_impacts_with_two_mpi_ranks(tmp_path: Path) -> None:
+    import shutil
+    import subprocess
+
+    if shutil.which("mpirun") is None:
+        pytest.fail("mpirun is missing: the Debian liggghts package depends on an MPI runtime")
+    sample = {"SLAB2D": 0, "L_RM": 16, "D_RM": 8, "W_RM": 8}
+
+    def mpi(deck: str, out: Path, **variables: object) -> subprocess.CompletedProcess:
+        args = ["stdbuf", "-o0", "-e0", "mpirun", "--allow-run-as-root", "-np", "2", "liggghts", "-echo",
+                "none", "-in", deck, "-var", "OUT", str(out)]
+        for name, value in {**sample, **variables}.items():
+            args += ["-var", name, str(value)]
+        return subprocess.run(args, cwd=REPO, capture_output=True, text=True, errors="replace", timeout=600)
+
+    dep = mpi("decks/deposit.lig", tmp_path / "dep", T_MAX=1.5, T_MIN=0.5)
+    assert dep.returncode == 0, dep.stdout[-2000:]
+    assert "2 by 1 by 1 MPI processor grid" in dep.stdout
+    imp = mpi("decks/impact.lig", tmp_path / "imp", DEPOSIT=tmp_path / "dep" / "deposit.restart",
+              T_END=0.02, DUMP_CONTACTS=0, CHECKPOINT=0)
+    assert imp.returncode == 0, imp.stdout[-2000:]
+    names, values = last_frame(tmp_path / "imp" / "final.dump")
+    p = {n: values[:, i] for i, n in enumerate(names)}
+    width = 8 * RM
+    # a real 3D sample: grains in several layers across the width (a slab has all z = 0),
+    # all inside the front and back walls
+    assert np.ptp(p["z"]) > RMAX
+    assert np.all(p["z"] - p["radius"] >= -1e-3 * RM) and np.all(p["z"] + p["radius"] <= width + 1e-3 * RM)
+    assert (p["type"] == 2).sum() == 1
+    params, _, effects = parse_params(tmp_path / "imp" / "params.txt")
+    assert params["p_z0"] == pytest.approx(0.5 * width, rel=1e-9)  # launched at mid-width
+    assert not any(e.startswith("slab2d") for e in effects)
+    assert any("front and back" in e for e in effects)
