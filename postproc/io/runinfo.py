@@ -116,6 +116,17 @@ def atomic_write_text(path: Path, text: str) -> None:
         raise
 
 
+def _banner_log(run_dir: Path) -> Path | None:
+    """The rule's log (LIGGGHTS stdout) starts with the version banner; the deck's log does not."""
+    for name in ("liggghts.log", "log.liggghts"):
+        path = Path(run_dir) / name
+        if path.is_file():
+            with open(path, errors="replace") as handle:
+                if any(_VERSION.search(line) for _, line in zip(range(20), handle)):
+                    return path
+    return None
+
+
 def require_finished(run_dir: Path, phase: str) -> None:
     """Refuse a run whose deck did not reach its last line (``DEPOSIT done`` / ``IMPACT done``)."""
     marker = f"{phase.upper()} done"
@@ -161,7 +172,7 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
     info: dict[str, Any] = {
         "phase": params.get("PHASE"),
         "dt": params.get("dt"),
-        "liggghts_version": liggghts_version(run_dir / "log.liggghts"),
+        "liggghts_version": liggghts_version(_banner_log(run_dir)),
         "git_revision": git_revision(),
         "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "effects": effects,
