@@ -35,6 +35,8 @@ accuracy: setup
 # every generated document of docs/ and the README sections that quote them
 docs: setup
 	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper
+	.venv/bin/postproc render results/paper/impact --out results/paper/render-docs \
+		--tables results/paper/tables --width 1200 --height 700
 	$(PYTHON) scripts/paper_docs.py
 	$(PYTHON) scripts/scene_speedup.py
 	$(PYTHON) -m pytest -q tests/test_hard_cases.py && $(PYTHON) scripts/gen_hard_cases_table.py

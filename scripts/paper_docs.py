@@ -78,6 +78,10 @@ def main() -> int:
         src = run_dir / "figures" / f"{name}.png"
         if src.is_file():
             shutil.copyfile(src, docs / f"paper_{name}.png")
+    # snapshots of `postproc render` (before impact, KE peak of crown 1, end): keep the peak
+    snaps = sorted((run_dir / "render-docs").glob("snapshot_*.png"))
+    if len(snaps) == 3:
+        shutil.copyfile(snaps[1], docs / "paper_snapshot.png")
     summary = json.loads((run_dir / "tables" / "summary.json").read_text())
     run = json.loads((run_dir / "impact" / "run.json").read_text())
     wall = run.get("wall_time_s")
