@@ -568,9 +568,10 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
          f"{env['date_utc']} UTC, git {env['git']}; {env['cpu']}, {env['nproc']} cores; "
          f"Python {env['python']}, numpy {env['numpy']}, pandas {env['pandas']}; compiled parser "
          f"{'built' if env['fast_parser'] else 'NOT built'}. Load average at start "
-         f"{env['loadavg_start']} (other jobs were running: wall times are upper bounds, CPU "
-         "times are given beside them). Values: median (min..max, n repeats). Raw numbers: "
-         "`docs/benchmarks.json`.", ""]
+         f"{env['loadavg_start']}" + (" (other jobs were running: wall times are upper bounds, CPU "
+                                        "times are given beside them)"
+                                        if env["loadavg_start"][0] > 0.5 * env["nproc"] else "")
+         + ". Values: median (min..max, n repeats). Raw numbers: `docs/benchmarks.json`.", ""]
     summary = res.get("targets", {})
     if summary:
         L += ["## Targets", "", "| target | measured | baseline in the same run | status |",
