@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from postproc.io.runinfo import RunInfoError, write_run_json
+from postproc.scene import TABLE_ANALYSES
 
 log = logging.getLogger("postproc")
 
@@ -139,6 +140,16 @@ def _cmd_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_run_reading_args(parser: argparse.ArgumentParser, out_help: str) -> None:
+    """Arguments shared by the commands that stream a run folder's dumps (analyse, vtk)."""
+    parser.add_argument("run_dir", help="run folder with run.json and the dumps")
+    parser.add_argument("--out", required=True, help=out_help)
+    parser.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
+    parser.add_argument("--allow-truncated", action="store_true",
+                        help="read only the complete frames of a truncated dump")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every sub-command."""
     parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0])
@@ -152,14 +163,9 @@ def build_parser() -> argparse.ArgumentParser:
     prov.set_defaults(func=_cmd_provenance)
 
     ana = sub.add_parser("analyse", help="analyse a finished run into tables (one pass)")
-    ana.add_argument("run_dir", help="run folder with run.json and the dumps")
-    ana.add_argument("--out", required=True, help="tables folder")
-    ana.add_argument("--analyses", default="energies,coordination,networks,events,projectile",
+    _add_run_reading_args(ana, "tables folder")
+    ana.add_argument("--analyses", default=",".join(TABLE_ANALYSES),
                      help="comma-separated analyses (default: all)")
-    ana.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
-    ana.add_argument("--allow-truncated", action="store_true",
-                     help="read only the complete frames of a truncated dump")
-    ana.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     ana.set_defaults(func=_cmd_analyse)
 
     fig = sub.add_parser("figures", help="the paper's figures from a tables folder")
@@ -185,14 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     val.set_defaults(func=_cmd_validate)
 
     vtk = sub.add_parser("vtk", help="ParaView time series of particles, contacts, crowns, walls")
-    vtk.add_argument("run_dir", help="run folder with run.json and the dumps")
-    vtk.add_argument("--out", required=True, help="VTK folder")
+    _add_run_reading_args(vtk, "VTK folder")
     vtk.add_argument("--stride", type=int, default=1, help="write every k-th dump frame (1)")
     vtk.add_argument("--ascii", action="store_true", help="XML ASCII instead of compressed binary")
-    vtk.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
-    vtk.add_argument("--allow-truncated", action="store_true",
-                     help="read only the complete frames of a truncated dump")
-    vtk.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     vtk.set_defaults(func=_cmd_vtk)
 
     ren = sub.add_parser("render", help="off-screen PNG snapshots (particles, force chains, crowns)")

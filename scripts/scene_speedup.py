@@ -23,14 +23,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from postproc.scene import SCENE_DIR, deposit_vars, impact_vars, load_scene, table_analyses  # noqa: E402
-
-
-def _vars(variables: dict) -> list[str]:
-    out = []
-    for name, value in variables.items():
-        out += ["-var", name, str(value).replace("e+", "e")]
-    return out
+from postproc.scene import (SCENE_DIR, deposit_vars, impact_vars, load_scene,  # noqa: E402
+                            table_analyses, var_args)
 
 
 def _timed(cmd: list[str]) -> float:
@@ -45,7 +39,7 @@ def measure(scene_name: str, restart: Path, work: Path, repeats: int) -> dict:
     for k in range(repeats):
         out = work / f"{scene_name}_{k}"
         sim.append(_timed(["liggghts", "-echo", "none", "-in", "decks/impact.lig", "-var", "OUT", str(out),
-                           "-var", "DEPOSIT", str(restart), *_vars(impact_vars(scene))]))
+                           "-var", "DEPOSIT", str(restart), *var_args(impact_vars(scene)).split()]))
         subprocess.run([sys.executable, "-m", "postproc", "provenance", str(out)], cwd=REPO, check=True,
                        capture_output=True)
         post.append(_timed([sys.executable, "-m", "postproc", "analyse", str(out), "--out", str(out / "tables"),
@@ -64,7 +58,7 @@ def run_pair(full_name: str, only_name: str, repeats: int) -> dict:
         scene = load_scene(SCENE_DIR / f"{full_name}.yaml")
         dep = work / "deposit"
         subprocess.run(["liggghts", "-echo", "none", "-in", "decks/deposit.lig", "-var", "OUT", str(dep),
-                        *_vars(deposit_vars(scene))], cwd=REPO, check=True, capture_output=True)
+                        *var_args(deposit_vars(scene)).split()], cwd=REPO, check=True, capture_output=True)
         full = measure(full_name, dep / "deposit.restart", work, repeats)
         only = measure(only_name, dep / "deposit.restart", work, repeats)
     finally:

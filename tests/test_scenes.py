@@ -153,3 +153,12 @@ def test_projectile_scene_shares_the_demo_deposit() -> None:
     out = proc.stdout + proc.stderr
     assert "results/demo/deposit/deposit.restart" in out and "results/projectile/deposit" not in out
     assert "rule figures" not in out
+
+
+def test_scene_analyses_are_the_post_processors() -> None:
+    from postproc.pipeline import ANALYSES
+    from postproc.scene import ANALYSIS_NEEDS, TABLE_ANALYSES
+
+    # the scene module stays light (the Snakefile imports it): its names must match
+    assert TABLE_ANALYSES == tuple(ANALYSES)
+    assert set(ANALYSIS_NEEDS) == set(ANALYSES) | {"vtk"}
