@@ -51,7 +51,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from postproc.scene import (SCENE_DIR, SceneError, check_semantics, deposit_vars, impact_vars,
+from postproc.scene import (SceneError, check_semantics, deposit_vars, impact_vars,
                             load_scene, validate_against_schema)
 
 log = logging.getLogger(__name__)
@@ -204,7 +204,8 @@ def _with_dump_time(defaults: Mapping[str, Any], family: str, value: Any, fixed_
     return setting
 
 
-def load_study(config: Mapping[str, Any], source: str = "config", scene_dir: Path = SCENE_DIR) -> Study:
+def load_study(config: Mapping[str, Any], source: str = "config",
+               scene_dir: Path = Path("workflows/scenes")) -> Study:
     """Validate the config (schema, then the study's own rules) and expand its variants.
 
     Raises

@@ -10,7 +10,6 @@ collect --out CSV       one table of a sweep's summaries, swept keys as columns
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
 render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
-bench [--quick]         performance benchmark -> docs/benchmarks.md/.json (postproc/bench.py)
 accuracy MANIFEST       accuracy-cost study -> accuracy.csv/.md, pareto.png (postproc/accuracy.py)
 """
 
@@ -21,8 +20,11 @@ import logging
 import sys
 from pathlib import Path
 
+import postproc.analysis  # noqa: F401  (registers every analysis)
+from postproc import __version__
+from postproc.analysis.base import REGISTRY
 from postproc.io.runinfo import RunInfoError, write_run_json
-from postproc.scene import TABLE_ANALYSES
+from postproc.scene import SceneError
 
 log = logging.getLogger("postproc")
 
@@ -63,8 +65,13 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
 def _cmd_checkpoint(args: argparse.Namespace) -> int:
     from postproc.io.checkpoint import prepare_run_dir
+    from postproc.liggghts import deck_files
 
-    deck_args = prepare_run_dir(Path(args.run_dir), Path(args.fallback), args.key)
+    decks = [Path(d) for d in args.decks] if args.decks else deck_files("decks")
+    if not decks:
+        raise FileNotFoundError("no deck files: pass --decks FILE... (or run from the project root, "
+                                "where decks/ is)")
+    deck_args = prepare_run_dir(Path(args.run_dir), Path(args.fallback), args.key, decks)
     print(" ".join(deck_args))
     return 0
 
@@ -84,14 +91,19 @@ def _cmd_collect(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from postproc.scene import SCENE_DIR, expand_runs, load_scene, read_yaml
+    from postproc.scene import expand_runs, list_scenes, load_scene, read_yaml
 
-    for name in args.scenes:
-        path = Path(name) if name.endswith((".yaml", ".yml")) else SCENE_DIR / f"{name}.yaml"
+    scene_dir = Path(args.scenes_dir)
+    names = args.scenes or ([] if args.config else list_scenes(scene_dir))
+    if not names and not args.config:
+        raise SceneError(f"{scene_dir}: no scene files to validate (name a scene or a file, or "
+                         "pass --scenes-dir)")
+    for name in names:
+        path = Path(name) if name.endswith((".yaml", ".yml")) else scene_dir / f"{name}.yaml"
         load_scene(path)
         log.info("%s: valid", path)
     if args.config:
-        runs = expand_runs(read_yaml(Path(args.config)), args.config)
+        runs = expand_runs(read_yaml(Path(args.config)), args.config, scene_dir)
         log.info("%s: valid, %d run(s): %s", args.config, len(runs), ", ".join(r.run_id for r in runs))
     return 0
 
@@ -125,12 +137,6 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from postproc.bench import main as bench_main  # imported only here: keeps other commands fast
-
-    return bench_main(args.bench_args)
-
-
 def _cmd_accuracy(args: argparse.Namespace) -> int:
     from postproc.accuracy import write_report
 
@@ -144,7 +150,8 @@ def _add_run_reading_args(parser: argparse.ArgumentParser, out_help: str) -> Non
     """Arguments shared by the commands that stream a run folder's dumps (analyse, vtk)."""
     parser.add_argument("run_dir", help="run folder with run.json and the dumps")
     parser.add_argument("--out", required=True, help=out_help)
-    parser.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
+    parser.add_argument("--crown-width-rm", type=float, default=None,
+                        help="crown width in Rm (default: the run's scene key crowns.width_rm, else 6)")
     parser.add_argument("--allow-truncated", action="store_true",
                         help="read only the complete frames of a truncated dump")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -152,9 +159,20 @@ def _add_run_reading_args(parser: argparse.ArgumentParser, out_help: str) -> Non
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser with every sub-command."""
-    parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0])
-    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    # -v is accepted before or after the sub-command: every sub-parser has it too
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                        help="debug logging")
+    parser = argparse.ArgumentParser(prog="postproc", description=__doc__.splitlines()[0],
+                                     parents=[common])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add = sub.add_parser
+
+    def add_parser(name, **kwargs):
+        return _add(name, parents=[common], **kwargs)
+
+    sub.add_parser = add_parser  # type: ignore[method-assign]
 
     prov = sub.add_parser("provenance", help="write RUN_DIR/run.json (parameters, dt, versions)")
     prov.add_argument("run_dir", help="folder a deck wrote (its OUT variable)")
@@ -164,8 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ana = sub.add_parser("analyse", help="analyse a finished run into tables (one pass)")
     _add_run_reading_args(ana, "tables folder")
-    ana.add_argument("--analyses", default=",".join(TABLE_ANALYSES),
-                     help="comma-separated analyses (default: all)")
+    ana.add_argument("--analyses", default=",".join(REGISTRY),
+                     help=f"comma-separated analyses, among: {', '.join(REGISTRY)} (default: all)")
     ana.set_defaults(func=_cmd_analyse)
 
     fig = sub.add_parser("figures", help="the paper's figures from a tables folder")
@@ -178,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     ckp.add_argument("run_dir", help="the impact deck's OUT folder")
     ckp.add_argument("--fallback", required=True, help="deposit restart for a fresh start")
     ckp.add_argument("--key", default="", help="the other deck arguments; a resume needs the same")
+    ckp.add_argument("--decks", nargs="+", help="the deck files of the run; a resume needs them "
+                                                "unchanged (default: every .lig under ./decks)")
     ckp.set_defaults(func=_cmd_checkpoint)
 
     col = sub.add_parser("collect", help="collect sweep summaries into one CSV")
@@ -186,7 +206,10 @@ def build_parser() -> argparse.ArgumentParser:
     col.set_defaults(func=_cmd_collect)
 
     val = sub.add_parser("validate", help="validate scene files and a workflow config")
-    val.add_argument("scenes", nargs="*", help="scene names or YAML files")
+    val.add_argument("scenes", nargs="*", help="scene names or YAML files (default: every scene of "
+                                               "--scenes-dir)")
+    val.add_argument("--scenes-dir", default="workflows/scenes",
+                     help="folder of the scene files (workflows/scenes)")
     val.add_argument("--config", help="workflow config YAML (scenes, sweeps)")
     val.set_defaults(func=_cmd_validate)
 
@@ -208,14 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
     ren.add_argument("--movie-frames", type=int, default=60, help="GIF frames (60)")
     ren.add_argument("--width", type=int, default=1200, help="image width in pixels (1200)")
     ren.add_argument("--height", type=int, default=700, help="image height in pixels (700)")
-    ren.add_argument("--crown-width-rm", type=float, default=6.0, help="crown width in RM (6)")
+    ren.add_argument("--crown-width-rm", type=float, default=None,
+                     help="crown width in Rm (default: the run's scene key crowns.width_rm, else 6)")
     ren.set_defaults(func=_cmd_render)
-
-    ben = sub.add_parser("bench", add_help=False, prefix_chars="+",
-                         help="performance benchmark -> docs/benchmarks.md/.json "
-                              "(`postproc bench --help` for its options)")
-    ben.add_argument("bench_args", nargs=argparse.REMAINDER, help="options of postproc/bench.py")
-    ben.set_defaults(func=_cmd_bench)
 
     acc = sub.add_parser("accuracy", help="accuracy-cost study: errors vs reference and costs of each variant")
     acc.add_argument("manifest", help="manifest.json written by workflows/rules/accuracy.smk")
@@ -228,11 +246,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``postproc`` console script."""
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
+    logging.basicConfig(level=logging.DEBUG if getattr(args, "verbose", False) else logging.INFO,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)
-    except (RunInfoError, FileNotFoundError, ValueError, KeyError) as exc:
+    except (RunInfoError, SceneError, FileNotFoundError, ValueError, KeyError) as exc:
         # errors are for people: one line, no traceback
         print(f"postproc {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -12,7 +12,7 @@ from typing import Any
 
 import pandas as pd
 
-from postproc.io.runinfo import atomic_write_text
+from postproc.io.atomic import atomic_write_text
 
 #: columns taken from summary.json, name -> (path in the JSON, unit)
 SUMMARY_COLUMNS: dict[str, tuple[tuple[str, ...], str]] = {

@@ -12,7 +12,7 @@ Impact point
     point is the fallback when the projectile never touches.
 
 Crowns
-    Crown k of width w (default 6 Rm) holds the points whose distance d to the impact point
+    Crown k of width w (the scene's ``crowns.width_rm``, 6 Rm as in the paper) holds the points whose distance d to the impact point
     satisfies k w <= d < (k + 1) w (so d = k w exactly belongs to crown k). The sample lies
     below the impact point, so the crowns are in effect half-annuli; the rule uses the distance
     only (no y cut), so that every grain is in exactly one crown and crown sums equal the
@@ -27,14 +27,19 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from postproc.frames import ContactFrame, ParticleFrame
 
 log = logging.getLogger(__name__)
 
 NO_CROWN = -1  #: crown index of the projectile
 BEYOND = -2  #: crown index of points beyond the outermost crown
+DEFAULT_CROWN_WIDTH_RM = 6.0  #: crown width of the paper, in mean radii (scene key crowns.width_rm)
+FREE_FLIGHT_RTOL = 1e-6  #: velocity departure from free flight that marks an impact (dump: 9 digits)
 
 
 @dataclass(frozen=True)
@@ -61,6 +66,66 @@ def fallback_impact_point(params: Mapping[str, Any]) -> ImpactPoint:
     """Impact point from run.json params ``x_impact``, ``y_touch``, ``RP_RM``, ``RM``."""
     rp = float(params.get("RP_RM", 1.0)) * float(params["RM"])
     return ImpactPoint(float(params["x_impact"]), float(params["y_touch"]) - rp, None, "run.json")
+
+
+def first_impact(frames: Iterable[tuple["ParticleFrame", "ContactFrame | None"]],
+                 params: Mapping[str, Any], dt: float, g: float) -> tuple[ImpactPoint | None, int | None]:
+    """The first impact frame and the impact point (the rule of the module docstring).
+
+    The first impact frame is the first frame in which the projectile touches a grain or a
+    wall, or in which its velocity departs from free flight since the first frame
+    (|v - v_ballistic| > FREE_FLIGHT_RTOL |v_release|). Iteration stops there.
+
+    Parameters
+    ----------
+    frames : iterable of (ParticleFrame, ContactFrame or None)
+        The run's frames in order (contacts None where not dumped).
+    params : mapping
+        run.json params (``x_impact``, ``y_touch``, ``RP_RM``, ``RM`` for the analytic point).
+    dt : float
+        Time step, s.
+    g : float
+        Gravity acceleration, m/s2.
+
+    Returns
+    -------
+    (ImpactPoint or None, step of the first impact frame or None)
+        Without an impact the analytic point of run.json (None if params lack it) and None.
+    """
+    fallback = fallback_impact_point(params) if "x_impact" in params else None
+    pid = v0 = step0 = tol = None
+    for p, c in frames:
+        if pid is None:
+            proj = p.id[p.is_projectile]
+            if proj.size != 1:
+                log.warning("no single projectile in the first frame: impact point from run.json")
+                return fallback, None
+            pid = int(proj[0])
+            r0 = int(np.flatnonzero(p.id == pid)[0])
+            v0 = np.array([p.vx[r0], p.vy[r0]])
+            step0 = int(p.step)
+            tol = FREE_FLIGHT_RTOL * max(float(np.hypot(*v0)), 1e-12)
+        r = int(np.flatnonzero(p.id == pid)[0])
+        touching = False
+        if c is not None:
+            t = c.touching()
+            touching = bool(np.any((t.id1 == pid) | (t.id2 == pid)))
+        ballistic = v0 + np.array([0.0, -g * (int(p.step) - step0) * dt])
+        deviated = float(np.hypot(p.vx[r] - ballistic[0], p.vy[r] - ballistic[1])) > tol
+        if touching:
+            point = ImpactPoint(float(p.x[r]), float(p.y[r] - p.radius[r]), int(p.step), "contact")
+        elif deviated and fallback is not None:
+            point = ImpactPoint(fallback.x, fallback.y, int(p.step), "run.json")
+        elif deviated:
+            point = ImpactPoint(float(p.x[r]), float(p.y[r] - p.radius[r]), int(p.step), "frame")
+        else:
+            continue
+        log.info("first impact frame: step %d; impact point (%.4f, %.4f) m from %s",
+                 p.step, point.x, point.y, point.source)
+        return point, int(p.step)
+    if pid is not None:
+        log.warning("the projectile never touches: impact point from run.json")
+    return fallback, None
 
 
 @dataclass(frozen=True)

@@ -91,3 +91,12 @@ def kinetic_energy(mass: np.ndarray, radius: np.ndarray, vx: np.ndarray, vy: np.
     trans = 0.5 * mass * (vx * vx + vy * vy)
     rot = 0.2 * mass * radius * radius * omegaz * omegaz
     return trans, rot
+
+
+def gravity_of(params: Mapping[str, Any]) -> float:
+    """Gravity acceleration of a run, m/s2: ``G_ACC`` (default 9.81) if ``GRAVITY == 1``, else 0.
+
+    The one place the rule is written: potential energy, free flight and the projectile table
+    all use it.
+    """
+    return float(params.get("G_ACC", 9.81)) if int(params.get("GRAVITY", 0)) == 1 else 0.0

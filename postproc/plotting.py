@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import tempfile
 from pathlib import Path
 from typing import Callable
 
@@ -25,6 +23,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import pyarrow.parquet as pq  # noqa: E402
+
+from postproc.io.atomic import atomic_write  # noqa: E402
+from postproc.layout import SUMMARY, table_path  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -37,16 +38,16 @@ class Tables:
 
     def __init__(self, tables_dir: Path) -> None:
         tables_dir = Path(tables_dir)
-        path = tables_dir / "crowns.parquet"
+        path = table_path(tables_dir, "crowns")
         if not path.is_file():
             raise FileNotFoundError(f"{path}: no crowns table (run `postproc analyse` first)")
         self.crowns = pd.read_parquet(path)
-        self.sample = pd.read_parquet(tables_dir / "sample.parquet")
+        self.sample = pd.read_parquet(table_path(tables_dir, "sample"))
         meta = pq.read_schema(path).metadata or {}
         run = json.loads(meta.get(b"postproc.run", b"{}"))
         self.width = float(run.get("crown_width", self.crowns["r_outer"].iloc[0]))
         self.rm = self.width / float(run.get("crown_width_rm", 6.0))
-        summary_path = tables_dir / "summary.json"
+        summary_path = tables_dir / SUMMARY
         self.summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
         self.t_end = float(self.sample["time"].max())
         self.t_short = min(self.t_end, SHORT_TIME)
@@ -76,15 +77,9 @@ def _save(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:
     written = []
     for fmt in FORMATS:
         path = out_dir / f"{name}.{fmt}"
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=f".{fmt}", dir=out_dir)
-        os.close(fd)
-        try:
-            fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight",
-                        metadata={"CreationDate": None} if fmt == "pdf" else None)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        atomic_write(path, lambda tmp: fig.savefig(
+            tmp, format=fmt, dpi=150, bbox_inches="tight",
+            metadata={"CreationDate": None} if fmt == "pdf" else None))
         written.append(path)
     plt.close(fig)
     return written

@@ -24,19 +24,18 @@ installed), from ``--movie-frames`` frames evenly spaced over the dump.
 from __future__ import annotations
 
 import logging
-import os
-import tempfile
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
-from postproc.analysis.base import RunContext
 from postproc.geometry import crown_sum
-from postproc.io.dump import DumpReader
+from postproc.io.atomic import atomic_write
+from postproc.layout import table_path
+from postproc.run import Run
 from postproc.state import FrameState
 from postproc.summary import PEAK_WINDOW
-from postproc.vtk import (crowns_polydata, frame_states, sample_extent, walls_polydata)
+from postproc.vtk import crowns_polydata, sample_extent, walls_polydata
 
 log = logging.getLogger(__name__)
 
@@ -55,12 +54,7 @@ def _particle_cmap():
 def _atomic_png(image: np.ndarray, path: Path) -> Path:
     from PIL import Image
 
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    Image.fromarray(image).save(tmp, optimize=True)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-    return path
+    return atomic_write(path, lambda tmp: Image.fromarray(image).save(tmp, format="PNG", optimize=True))
 
 
 def chain_quads(s: FrameState, fn_max: float, width: float):
@@ -105,16 +99,16 @@ def _values(s: FrameState, color: str) -> np.ndarray:
     return tr + rot
 
 
-def ke_peak_time_from_frames(ctx: RunContext, preader: DumpReader, crown: int = 1) -> float:
+def ke_peak_time_from_frames(run: Run, crown: int = 1) -> float:
     """Time [s] of the largest kinetic energy of ``crown`` within the first PEAK_WINDOW s (one
     particle-only pass over those frames), as ``summary.json``'s ``ke_peak_time``."""
     best, best_t = -1.0, 0.0
-    early = np.flatnonzero(preader.steps * ctx.dt <= PEAK_WINDOW)
-    for s in frame_states(ctx, preader, None, early, contacts=False):
+    early = np.flatnonzero(run.steps * run.dt <= PEAK_WINDOW)
+    for s in run.frames(early, contacts=False):
         tr, rot = s.ek_parts
-        ek = crown_sum(s.particle_crown, tr + rot, ctx.crowns.n)
-        if crown < ctx.crowns.n and ek[crown] > best:
-            best, best_t = float(ek[crown]), s.step * ctx.dt
+        ek = crown_sum(s.particle_crown, tr + rot, run.crowns.n)
+        if crown < run.crowns.n and ek[crown] > best:
+            best, best_t = float(ek[crown]), s.step * run.dt
     return best_t
 
 
@@ -122,7 +116,7 @@ def ke_peak_time_from_tables(tables_dir: Path, crown: int = 1) -> float:
     """Time [s] of the largest ``ek`` of ``crown`` in crowns.parquet within PEAK_WINDOW."""
     import pandas as pd
 
-    df = pd.read_parquet(Path(tables_dir) / "crowns.parquet", columns=["time", "crown", "ek"])
+    df = pd.read_parquet(table_path(tables_dir, "crowns"), columns=["time", "crown", "ek"])
     df = df[(df.crown == crown) & (df.time <= PEAK_WINDOW)]
     if df.empty:
         raise ValueError(f"{tables_dir}/crowns.parquet has no crown {crown}")
@@ -132,7 +126,7 @@ def ke_peak_time_from_tables(tables_dir: Path, crown: int = 1) -> float:
 class Scene:
     """Static actors and colour ranges shared by all pictures of one call."""
 
-    def __init__(self, ctx: RunContext, color: str, vmax: float, fn_max: float,
+    def __init__(self, ctx: Run, color: str, vmax: float, fn_max: float,
                  window_size: tuple[int, int]) -> None:
         self.ctx = ctx
         self.color = color
@@ -206,44 +200,42 @@ def _nearest(steps: np.ndarray, dt: float, times: Sequence[float]) -> list[int]:
 def render_run(run_dir: Path, out_dir: Path, times: Sequence[float] | None = None,
                color: str = "speed", tables_dir: Path | None = None, movie: str | None = None,
                movie_frames: int = 60, window_size: tuple[int, int] = (1200, 700),
-               crown_width_rm: float = 6.0) -> list[Path]:
+               crown_width_rm: float | None = None) -> list[Path]:
     """Render snapshots (and an optional GIF) of a run; returns the written paths."""
     import pyvista as pv
-
-    from postproc.pipeline import open_run
 
     pv.OFF_SCREEN = True
     if color not in ("speed", "ek"):
         raise ValueError(f"color must be 'speed' or 'ek', got {color!r}")
-    ctx, preader, creader = open_run(Path(run_dir), crown_width_rm)
-    if preader is None:
+    run = Run.open(Path(run_dir), crown_width_rm)
+    if not run.has_frames:
         raise FileNotFoundError(f"{run_dir}: no particles.dump")
-    steps = preader.steps
+    steps = run.steps
     if times is None:
         peak = (ke_peak_time_from_tables(tables_dir) if tables_dir is not None
-                else ke_peak_time_from_frames(ctx, preader))
-        times = [float(steps[0] * ctx.dt), peak, float(steps[-1] * ctx.dt)]
+                else ke_peak_time_from_frames(run))
+        times = [float(steps[0] * run.dt), peak, float(steps[-1] * run.dt)]
         log.info("default times: first frame, KE peak of crown 1 (%.5f s), last frame", peak)
-    snap = _nearest(steps, ctx.dt, times)
+    snap = _nearest(steps, run.dt, times)
     movie_idx = (sorted(set(np.linspace(0, len(steps) - 1, max(2, movie_frames)).round()
                             .astype(int).tolist())) if movie else [])
     wanted = sorted(set(snap) | set(movie_idx))
     # colour ranges from the snapshot frames (first pass, parsed once more for the pictures)
     vmax, fn_max = 0.0, 0.0
-    for s in frame_states(ctx, preader, creader, snap):
+    for s in run.frames(snap):
         g = s.is_grain
         vals = _values(s, color)
         vmax = max(vmax, float(vals[g].max()) if g.any() else 0.0)
         if len(s.c):
             fn_max = max(fn_max, float(s.geometry["fn"].max()))
-    scene = Scene(ctx, color, vmax or 1.0, fn_max or 1.0, window_size)
+    scene = Scene(run, color, vmax or 1.0, fn_max or 1.0, window_size)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     frames = []
     width = max(6, len(str(int(steps.max()))))
     snap_set = set(snap)
-    for k, s in zip(wanted, frame_states(ctx, preader, creader, wanted)):
+    for k, s in zip(wanted, run.frames(wanted)):
         img = scene.image(s)
         if k in snap_set:
             written.append(_atomic_png(img, out_dir / f"snapshot_{int(s.step):0{width}d}.png"))
@@ -259,10 +251,6 @@ def _write_gif(frames: list[np.ndarray], path: Path, duration_ms: int = 100) -> 
 
     imgs = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE, colors=128)
             for f in frames]
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".gif", dir=path.parent)
-    os.close(fd)
-    imgs[0].save(tmp, save_all=True, append_images=imgs[1:], duration=duration_ms, loop=0,
-                 optimize=True)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-    return path
+    return atomic_write(path, lambda tmp: imgs[0].save(tmp, format="GIF", save_all=True,
+                                                       append_images=imgs[1:],
+                                                       duration=duration_ms, loop=0, optimize=True))

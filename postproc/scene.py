@@ -1,9 +1,15 @@
 """Scenes: load, validate and translate a scene file into deck variables.
 
 A scene (``workflows/scenes/NAME.yaml``) holds every physical and numerical choice of one
-impact study. This module is used by the Snakemake workflow (``workflows/rules/common.smk``)
-and by ``postproc validate``, so that bad input gets the same one-line message from both,
-before LIGGGHTS starts. Messages name the file, the key, the value and what is allowed.
+impact study. It is an *overlay*: its keys are merged, section by section, over its base scene
+(``base: NAME``, default ``_base``: ``_base.yaml`` of the same folder holds every default), so
+a scene states only what it changes. Files whose name starts with ``_`` are bases, not scenes.
+
+This module is used by the Snakemake workflow (``workflows/rules/common.smk``) and by
+``postproc validate``, so that bad input gets the same one-line message from both, before
+LIGGGHTS starts. Messages name the file, the key, the value and what is allowed. The schemas
+are package data (``postproc/schemas``; ``workflows/schemas`` links to them); the scene folder
+is always passed in, never looked up from the package's location.
 """
 
 from __future__ import annotations
@@ -15,15 +21,16 @@ import json
 import math
 import re
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import jsonschema
 import yaml
 
-REPO = Path(__file__).resolve().parents[1]
-SCENE_DIR = REPO / "workflows" / "scenes"
-SCHEMA_DIR = REPO / "workflows" / "schemas"
+import postproc.analysis  # noqa: F401  (registers every analysis)
+from postproc.analysis.base import PRODUCTS, REGISTRY, analysis_needs
+from postproc.liggghts import format_value, var_args  # noqa: F401  (var_args: rules use it)
 
 #: Largest accepted dt as a fraction of the Rayleigh time. Explicit DEM with Hertz contacts is
 #: commonly run at 0.1-0.3 t_R; beyond ~0.5 the fastest contact mode is no longer resolved.
@@ -34,10 +41,33 @@ DT_HERTZ_FRACTION_MAX = 0.05
 MIN_SAMPLE_PROJECTILE_DIAMETERS = 4.0
 #: First prime of the seed sequence; seed index k maps to the k-th prime from here.
 SEED_PRIME_START = 15485863
+#: Base scene of an overlay that names none.
+DEFAULT_BASE = "_base"
+#: Largest scene file read, bytes (a scene is a few kB; this refuses a stray large file).
+MAX_SCENE_BYTES = 1 << 20
 
 
 class _SceneLoader(yaml.SafeLoader):
-    """YAML 1.1 reads ``4e10`` as a string; scenes mean a number, as in YAML 1.2."""
+    """Safe YAML with three changes for scenes: ``4e10`` is a number (as in YAML 1.2), a key
+    given twice is an error (YAML would keep the last silently), and aliases are refused
+    (a scene needs none, and nested aliases can expand without bound)."""
+
+    def compose_node(self, parent, index):  # type: ignore[override]
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise yaml.composer.ComposerError(None, None, "aliases (*name) are not allowed in scenes",
+                                              event.start_mark)
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):  # type: ignore[override]
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"key '{key}' is given twice",
+                                                        key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _SceneLoader.add_implicit_resolver(
@@ -51,8 +81,26 @@ _SceneLoader.add_implicit_resolver(
 
 
 def read_yaml(path: Path) -> Any:
-    """Parse a scene or config YAML file (numbers like ``4e10`` are floats)."""
-    return yaml.load(Path(path).read_text(), Loader=_SceneLoader)
+    """Parse a scene or config YAML file (numbers like ``4e10`` are floats; duplicate keys and
+    aliases are errors). Raises :class:`SceneError` naming the file for any problem."""
+    path = Path(path)
+    source = _display(path)
+    try:
+        if path.stat().st_size > MAX_SCENE_BYTES:
+            raise SceneError(f"{source}: {path.stat().st_size} bytes: larger than a scene can be "
+                             f"({MAX_SCENE_BYTES} bytes)")
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise SceneError(f"{source}: not UTF-8 text (byte {exc.start}): not a scene file") from None
+    except OSError as exc:
+        raise SceneError(f"{source}: cannot be read: {exc.strerror}") from None
+    try:
+        return yaml.load(text, Loader=_SceneLoader)
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        line = f" (line {where.line + 1})" if where is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise SceneError(f"{source}: not a valid scene YAML{line}: {problem}") from None
 
 
 class SceneError(ValueError):
@@ -85,8 +133,17 @@ def _error(source: str, key: str, value: Any, allowed: str) -> SceneError:
     return SceneError(f"{source}: {key} = {value!r}: {allowed}")
 
 
+def analysis_names() -> list[str]:
+    """Names a scene may list under ``analyses``: the registered analyses and the products."""
+    return [*REGISTRY, *PRODUCTS]
+
+
 def _schema(name: str) -> dict[str, Any]:
-    return json.loads((SCHEMA_DIR / f"{name}.schema.json").read_text())
+    """A schema of the package data; the scene's analysis names come from the registry."""
+    schema = json.loads(resources.files("postproc.schemas").joinpath(f"{name}.schema.json").read_text())
+    if name == "scene":
+        schema["properties"]["analyses"]["items"] = {"enum": analysis_names()}
+    return schema
 
 
 def _path_of(error: jsonschema.ValidationError) -> str:
@@ -192,33 +249,76 @@ def check_semantics(scene: dict[str, Any], source: str) -> None:
         raise _error(source, "analyses", scene["analyses"],
                      "'energies' needs effects.rolling false: the energy budget has no term for "
                      "the elastic rolling spring of epsd2")
-    if "events" in scene["analyses"] and "networks" not in scene["analyses"]:
-        raise _error(source, "analyses", scene["analyses"],
-                     "'events' needs 'networks': strong/weak transfers use the force networks")
+    for name in scene["analyses"]:
+        for needed in getattr(REGISTRY.get(name), "requires", ()):
+            if needed not in scene["analyses"]:
+                raise _error(source, "analyses", scene["analyses"],
+                             f"'{name}' needs '{needed}' in the same list")
     if num["end_on_rebound"] and "projectile" not in scene["analyses"]:
         raise _error(source, "numerics.end_on_rebound", num["end_on_rebound"],
                      "needs the 'projectile' analysis: the run would end before anything it reports")
 
 
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` merged into a copy of ``base``: mappings key by key, anything else replaced."""
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def resolve_scene(path: Path, _chain: tuple[Path, ...] = ()) -> dict[str, Any]:
+    """A scene file merged over its base chain (not validated)."""
+    path = Path(path)
+    source = _display(path)
+    data = read_yaml(path)
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise SceneError(f"{source}: a scene is a mapping of keys, got a {type(data).__name__}")
+    base_name = data.pop("base", None if path.stem == DEFAULT_BASE else DEFAULT_BASE)
+    if base_name is None:
+        return data
+    if not isinstance(base_name, str) or not SCENE_NAME.fullmatch(base_name.lstrip("_")):
+        raise _error(source, "base", base_name, "must name a scene file of the same folder "
+                     "(letters, digits, _ and -)")
+    base_path = path.parent / f"{base_name}.yaml"
+    if base_path.resolve() in {p.resolve() for p in (*_chain, path)}:
+        raise _error(source, "base", base_name, "the scenes' bases form a loop")
+    if not base_path.is_file():
+        raise _error(source, "base", base_name, f"no such scene file {_display(base_path)}")
+    return _merge(resolve_scene(base_path, (*_chain, path)), data)
+
+
 def load_scene(path: Path) -> dict[str, Any]:
-    """Read and validate one scene file; raise :class:`SceneError` on bad input."""
+    """Read one scene file, merge it over its bases and validate it; raise
+    :class:`SceneError` (one line naming the file) on bad input."""
     path = Path(path)
     source = _display(path)
     if not path.is_file():
-        known = ", ".join(sorted(p.stem for p in SCENE_DIR.glob("*.yaml")))
-        raise SceneError(f"{source}: no such scene file; known scenes: {known}")
-    try:
-        scene = read_yaml(path)
-    except yaml.YAMLError as exc:
-        raise SceneError(f"{source}: not valid YAML: {str(exc).splitlines()[0]}") from None
+        known = ", ".join(list_scenes(path.parent)) or "none"
+        raise SceneError(f"{source}: no such scene file; known scenes in {_display(path.parent)}: {known}")
+    scene = resolve_scene(path)
     validate_against_schema(scene, "scene", source)
     check_semantics(scene, source)
     return scene
 
 
+#: Scene names: a file name and a path component, safe in a shell word and a URL.
+SCENE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+
+
+def list_scenes(scene_dir: Path) -> list[str]:
+    """Names of the scenes of a folder (``NAME.yaml`` files, bases ``_*`` excluded), sorted."""
+    return sorted(p.stem for p in Path(scene_dir).glob("*.yaml") if SCENE_NAME.fullmatch(p.stem))
+
+
 def _display(path: Path) -> str:
     try:
-        return str(Path(path).resolve().relative_to(REPO))
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
     except ValueError:
         return str(path)
 
@@ -244,17 +344,7 @@ def set_dotted(scene: dict[str, Any], dotted: str, value: Any, source: str) -> N
     node[parts[-1]] = value
 
 
-def _format_value(value: Any) -> str:
-    """Numbers as LIGGGHTS formulas read them: no '+' in exponents (it would be an operator)."""
-    if isinstance(value, bool):
-        return str(int(value))
-    if isinstance(value, float):
-        return f"{value:.12g}".replace("e+", "e")
-    return str(value)
-
-
-def expand_runs(config: dict[str, Any], config_source: str = "config",
-                scene_dir: Path = SCENE_DIR) -> list[Run]:
+def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> list[Run]:
     """Validate the config and every scene it names; return the runs it asks for.
 
     A scene without sweeps gives one run (``run_id`` = scene name). A sweep gives one run per
@@ -279,7 +369,7 @@ def expand_runs(config: dict[str, Any], config_source: str = "config",
             source = f"{config_source}: sweeps.{name}"
             for key, value in zip(keys, values):
                 set_dotted(scene, key, value, source)
-            label = ",".join(f"{k.split('.')[-1]}={_format_value(v)}" for k, v in zip(keys, values))
+            label = ",".join(f"{k.split('.')[-1]}={format_value(v)}" for k, v in zip(keys, values))
             validate_against_schema(scene, "scene", f"{source} ({label})")
             check_semantics(scene, f"{source} ({label})")
             runs.append(Run(f"{name}/sweep/{label}", name, scene, dict(zip(keys, values))))
@@ -340,40 +430,20 @@ def impact_vars(scene: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-#: Which dumps each analysis reads. The projectile analysis alone needs only projectile.txt,
-#: which the impact deck always writes (a few bytes per output step).
-ANALYSIS_NEEDS: dict[str, frozenset[str]] = {
-    "projectile": frozenset(),
-    "energies": frozenset({"particles", "contacts"}),
-    "coordination": frozenset({"particles", "contacts"}),
-    "networks": frozenset({"particles", "contacts"}),
-    "events": frozenset({"particles", "contacts"}),
-    "vtk": frozenset({"particles", "contacts"}),
-}
-
-#: Analyses computed by ``postproc analyse`` (vtk is its own command).
-TABLE_ANALYSES = ("energies", "coordination", "networks", "events", "projectile")
-
-
 def output_switches(analyses: list[str]) -> dict[str, int]:
     """Deck output switches: a dump is written only if a requested analysis reads it."""
-    needs = set().union(*(ANALYSIS_NEEDS[a] for a in analyses))
+    needs = set().union(*(analysis_needs(a) for a in analyses))
     return {"DUMP_PARTICLES": _flag("particles" in needs), "DUMP_CONTACTS": _flag("contacts" in needs)}
 
 
 def table_analyses(scene: dict[str, Any]) -> list[str]:
     """The analyses ``postproc analyse`` runs for this scene."""
-    return [a for a in scene["analyses"] if a in TABLE_ANALYSES]
+    return [a for a in scene["analyses"] if a in REGISTRY]
 
 
 def wants_figures(scene: dict[str, Any]) -> bool:
     """Crown figures need the sample tables, i.e. a dump-based table analysis."""
-    return any(a in ("energies", "coordination", "networks", "events") for a in scene["analyses"])
-
-
-def var_args(variables: dict[str, Any]) -> str:
-    """``-var NAME value`` arguments for the LIGGGHTS command line."""
-    return " ".join(f"-var {k} {_format_value(v)}" for k, v in variables.items())
+    return any(a in REGISTRY and "crowns" in REGISTRY[a].columns for a in scene["analyses"])
 
 
 def deposit_key(scene: dict[str, Any]) -> str:

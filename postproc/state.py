@@ -187,6 +187,15 @@ class FrameState:
         return out
 
     @cached_property
+    def touches_anything(self) -> np.ndarray:
+        """Shape (n,) bool: particle in at least one contact (grain, projectile or wall)."""
+        i, j = self.rows
+        n = len(self.p)
+        count = np.bincount(i, minlength=n) + np.bincount(j, minlength=n)
+        count += np.bincount(self.wall.row, minlength=n)
+        return count > 0
+
+    @cached_property
     def strongly_loaded(self) -> np.ndarray:
         """Shape (n,) bool: grain whose largest grain-grain Fn exceeds mean_fn."""
         return self.is_grain & (self.max_fn_per_particle > self.mean_fn)

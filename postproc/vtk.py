@@ -57,9 +57,7 @@ colour ``contacts`` by ``fn`` (cell data), or Threshold ``class`` >= 1 for the s
 from __future__ import annotations
 
 import logging
-import os
 import re
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
@@ -67,9 +65,9 @@ from typing import Callable, Iterable, Iterator, Sequence
 import numpy as np
 import pandas as pd
 
-from postproc.analysis.base import AnalysisBase, Results, Runner, RunContext
-from postproc.frames import ContactFrame, ParticleFrame
-from postproc.io.dump import DumpReader
+from postproc.analysis.base import AnalysisBase, Results, Runner
+from postproc.io.atomic import atomic_write, atomic_write_text
+from postproc.run import Run
 from postproc.state import FrameState
 
 log = logging.getLogger(__name__)
@@ -83,10 +81,6 @@ _FRAME_FILE = re.compile(r"^(particles|contacts)_\d+\.vtp$")
 
 
 # ---------------------------------------------------------------------------- writing helpers
-def _replace_atomic(tmp: Path, final: Path) -> None:
-    os.replace(tmp, final)
-
-
 def write_polydata(poly, path: Path, binary: bool = True) -> Path:
     """Write a vtkPolyData (or pyvista.PolyData) to ``path`` (.vtp) atomically.
 
@@ -94,11 +88,7 @@ def write_polydata(poly, path: Path, binary: bool = True) -> Path:
     """
     import vtk
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".vtp.tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    def write(tmp: str) -> None:
         writer = vtk.vtkXMLPolyDataWriter()
         writer.SetFileName(tmp)
         writer.SetInputData(poly)
@@ -111,29 +101,18 @@ def write_polydata(poly, path: Path, binary: bool = True) -> Path:
             writer.SetCompressorTypeToNone()
         if writer.Write() != 1:
             raise OSError(f"{path}: VTK writer failed")
-        os.chmod(tmp, 0o644)
-        _replace_atomic(Path(tmp), path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+
+    return atomic_write(Path(path), write)
 
 
 def write_pvd(path: Path, entries: Sequence[tuple[float, str]]) -> Path:
     """Write a ParaView collection ``path`` listing ``(time in s, file name)`` atomically."""
-    path = Path(path)
     root = ET.Element("VTKFile", type="Collection", version="0.1", byte_order="LittleEndian")
     coll = ET.SubElement(root, "Collection")
     for time, name in entries:
         ET.SubElement(coll, "DataSet", timestep=repr(float(time)), group="", part="0", file=name)
     ET.indent(root)
-    text = '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".pvd.tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as handle:
-        handle.write(text)
-    os.chmod(tmp, 0o644)
-    _replace_atomic(Path(tmp), path)
-    return path
+    return atomic_write_text(Path(path), '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n")
 
 
 def read_pvd(path: Path) -> list[tuple[float, str]]:
@@ -242,7 +221,7 @@ def touching_keys(s: FrameState) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- static geometry
-def sample_extent(ctx: RunContext) -> tuple[float, float, float, float]:
+def sample_extent(ctx: Run) -> tuple[float, float, float, float]:
     """(xmin, xmax, ymin, ymax) of the sample: the active walls, else the grains' discs at
     release; ymax is at least the impact point."""
     p = ctx.release.p if ctx.release is not None else None
@@ -285,7 +264,7 @@ def _clip_polygon(poly: np.ndarray, box: tuple[float, float, float, float]) -> n
     return out
 
 
-def crowns_polydata(ctx: RunContext, resolution: int = 180):
+def crowns_polydata(ctx: Run, resolution: int = 180):
     """pyvista.PolyData of the crown outlines (closed polylines), clipped to the sample."""
     import pyvista as pv
 
@@ -322,7 +301,7 @@ def crowns_polydata(ctx: RunContext, resolution: int = 180):
     return poly
 
 
-def walls_polydata(ctx: RunContext):
+def walls_polydata(ctx: Run):
     """pyvista.PolyData: one line per active wall; cell data ``wall`` (0 bottom, 1 left, 2 right)."""
     import pyvista as pv
 
@@ -351,7 +330,7 @@ def walls_polydata(ctx: RunContext):
 
 
 # ---------------------------------------------------------------------------- the writer
-class VtkWriter(AnalysisBase):
+class VtkWriter(AnalysisBase, register=False):
     """Analysis-like writer: ``prepare`` / ``single_frame`` / ``conclude`` fed by the Runner.
 
     Parameters
@@ -365,7 +344,7 @@ class VtkWriter(AnalysisBase):
         Appended zlib-compressed binary (default) or ASCII.
 
     The states fed may be all frames or only the needed ones (:func:`needed_frames`: the
-    written frames and the frame before each, for the ``new`` flag). ``results.tables["files"]``
+    written frames and the frame before each, for the ``new`` flag). ``results.files``
     lists the written frames (step, time, particles file, contacts file).
     """
 
@@ -387,7 +366,7 @@ class VtkWriter(AnalysisBase):
         s = self._fmt.format(int(step))
         return f"particles_{s}.vtp", f"contacts_{s}.vtp"
 
-    def _prepare(self, context: RunContext) -> None:
+    def _prepare(self, context: Run) -> None:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self._index = {int(s): k for k, s in enumerate(self.all_steps)}
         self._write = set(int(s) for s in self.all_steps[:: self.stride])
@@ -422,7 +401,7 @@ class VtkWriter(AnalysisBase):
         for path in self.out_dir.iterdir():
             if _FRAME_FILE.match(path.name) and path.name not in keep:
                 path.unlink()  # stale frame of an earlier pass (other stride)
-        results.tables["files"] = files
+        results.files = files
 
 
 # ---------------------------------------------------------------------------- streaming
@@ -432,29 +411,8 @@ def needed_frames(n_frames: int, stride: int) -> np.ndarray:
     return np.unique(np.concatenate([written, written[written > 0] - 1]))
 
 
-def frame_states(ctx: RunContext, preader: DumpReader, creader: DumpReader | None,
-                 indices: Iterable[int], contacts: bool = True) -> Iterator[FrameState]:
-    """FrameState of the particle frames ``indices`` (increasing), parsed one at a time.
-
-    As :func:`postproc.frames.iter_frames` (contacts paired by step; a particle step without
-    contact frame behaves as contact-free), but skipping unneeded frames unparsed.
-    ``contacts=False`` skips the contact dump (particle-only quantities).
-    """
-    cindex = {} if creader is None else {int(s): k for k, s in enumerate(creader.steps)}
-    for k in indices:
-        p = ParticleFrame.from_raw(preader.read(int(k)))
-        c = None
-        if contacts and creader is not None:
-            j = cindex.get(int(p.step))
-            if j is None:
-                log.warning("%s has no frame at step %d", creader.path, p.step)
-            else:
-                c = ContactFrame.from_raw(creader.read(j))
-        yield FrameState(p, c, ctx.crowns, ctx.material, ctx.walls)
-
-
 def write_vtk(run_dir: Path, out_dir: Path, stride: int = 1, binary: bool = True,
-              crown_width_rm: float = 6.0, allow_truncated: bool = False,
+              crown_width_rm: float | None = None, allow_truncated: bool = False,
               progress: Callable[[Iterable, int], Iterable] | None = None) -> pd.DataFrame:
     """Write the VTK time series of a run folder (see the module docstring).
 
@@ -463,15 +421,13 @@ def write_vtk(run_dir: Path, out_dir: Path, stride: int = 1, binary: bool = True
     pandas.DataFrame
         The written frames: step, time [s], particles and contacts file names, counts.
     """
-    from postproc.pipeline import open_run
-
-    ctx, preader, creader = open_run(Path(run_dir), crown_width_rm, allow_truncated)
-    if preader is None:
+    run = Run.open(Path(run_dir), crown_width_rm, allow_truncated)
+    if not run.has_frames:
         raise FileNotFoundError(f"{run_dir}: no particles.dump (DUMP_PARTICLES = 0?)")
-    writer = VtkWriter(Path(out_dir), preader.steps, stride, binary)
-    indices = needed_frames(len(preader), stride)
+    writer = VtkWriter(Path(out_dir), run.steps, stride, binary)
+    indices = needed_frames(run.n_frames, stride)
     wrap = None if progress is None else (lambda it: progress(it, len(indices)))
-    Runner([writer], progress=wrap).run(frame_states(ctx, preader, creader, indices), ctx)
-    files = writer.results.tables["files"]
+    Runner([writer], progress=wrap).run(run.frames(indices), run)
+    files = writer.results.files
     log.info("wrote %d frames (stride %d) in %s", len(files), stride, out_dir)
     return files

@@ -1,80 +1,129 @@
-"""Analysis protocol (MDAnalysis style) and the single-pass runner.
+"""Analysis protocol (MDAnalysis style), the analysis registry and the single-pass runner.
 
-Every analysis implements ``prepare(context)`` (once, before the first frame),
-``single_frame(state)`` (once per frame, with the shared :class:`~postproc.state.FrameState`)
-and ``conclude()`` (once, after the last frame). The :class:`Runner` owns the only loop over
-frames: each frame is parsed once and the same state object is given to every requested
-analysis. Reading ``results`` before ``conclude`` raises :class:`ResultsNotReady` (freud style).
+Every analysis is a subclass of :class:`AnalysisBase` in its own module of this package. It
+declares, as class attributes,
 
-Result layout: ``results.crowns[name]`` has shape ``(n_frames, n_crowns)``,
-``results.sample[name]`` shape ``(n_frames,)``, and ``results.tables[name]`` holds any other
-per-analysis table (pandas DataFrame).
+* ``name``: the name scenes and the command line use;
+* ``needs``: the dumps it reads (``"particles"``, ``"contacts"``); the scene switches a dump
+  on only if a requested analysis needs it;
+* ``requires``: other analyses a scene must also request with it;
+* ``columns``: table name -> the :class:`~postproc.io.contract.Column` it produces (unit,
+  meaning, dtype). The tables, their Parquet metadata, ``postproc/README.md``, the scene schema
+  and the command line all read this declaration.
+
+and implements ``_prepare(run)`` (once, before the first frame), ``_single_frame(state)`` (once
+per frame, with the shared :class:`~postproc.state.FrameState`) and optionally ``_conclude()``.
+Results are free-form (:class:`Results`); the per-frame table helper :meth:`AnalysisBase.record`
+is offered, not imposed: rows given to it become ``results.crowns`` (arrays of shape
+``(n_frames, n_crowns)``) and ``results.sample`` (shape ``(n_frames,)``); any other table an
+analysis declares is a :class:`pandas.DataFrame` in ``results[table]``. Reading ``results``
+before ``conclude`` raises :class:`ResultsNotReady` (freud style).
+
+Defining a subclass with a ``name`` registers it (:data:`REGISTRY`); two analyses declaring the
+same column of the same table is an error at import. Every module of this package is imported
+by ``postproc/analysis/__init__.py``, so a new analysis is one new module.
+
+The :class:`Runner` owns the only loop over frames: each frame is parsed once and the same
+state object is given to every analysis.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterable, Mapping
 
 import numpy as np
-import pandas as pd
 
-from postproc.geometry import Crowns, ImpactPoint
-from postproc.material import Material
+from postproc.io.contract import Column
 from postproc.state import FrameState
-from postproc.walls import Walls
+
+if TYPE_CHECKING:  # the run is only passed through here
+    from postproc.run import Run
 
 log = logging.getLogger(__name__)
+
+#: Dumps an analysis can read.
+PARTICLES, CONTACTS = "particles", "contacts"
+#: Tables with one row per frame (sample) or per frame and crown (crowns): the runner's steps
+#: and the crown geometry are their index columns.
+FRAME_TABLES = ("crowns", "sample")
+#: Index columns each table gets from the runner, not from an analysis.
+INDEX_COLUMNS: dict[str, tuple[Column, ...]] = {
+    "crowns": (
+        Column("step", "step", "-", "int64", "time step (0 = projectile release)"),
+        Column("time", "time", "s", "float64", "step * dt"),
+        Column("crown", "crown", "-", "int64", "crown index k (h = k w)"),
+        Column("r_inner", "r_inner", "m", "float64", "inner distance h = k w from the impact point"),
+        Column("r_outer", "r_outer", "m", "float64", "outer distance (k + 1) w"),
+    ),
+    "sample": (
+        Column("step", "step", "-", "int64", "time step (0 = projectile release)"),
+        Column("time", "time", "s", "float64", "step * dt"),
+    ),
+    "projectile": (
+        Column("step", "step", "-", "int64", "time step"),
+        Column("time", "time", "s", "float64", "step * dt"),
+    ),
+}
+#: Products a scene may ask for that are not table analyses (made by their own commands),
+#: with the dumps they read.
+PRODUCTS: dict[str, frozenset[str]] = {"vtk": frozenset({PARTICLES, CONTACTS})}
+
+
+def column(name: str, unit: str, meaning: str, dtype: str = "float64") -> Column:
+    """A table column (header = name: table columns come from no dump)."""
+    return Column(name, name, unit, dtype, meaning)
 
 
 class ResultsNotReady(RuntimeError):
     """Results were read before the analysis was concluded."""
 
 
-@dataclass
-class RunContext:
-    """What every analysis may need about the run, fixed before the first frame.
-
-    Attributes
-    ----------
-    params : dict
-        run.json ``params``.
-    dt : float
-        Time step, s.
-    crowns : Crowns
-    material : Material
-    walls : Walls
-    impact : ImpactPoint
-    impact_step : int or None
-        Step of the first frame with a projectile contact.
-    release : FrameState or None
-        State of the release frame (step 0, else the first frame).
-    projectile_log : pandas.DataFrame or None
-        projectile.txt (columns of PROJECTILE_COLUMNS).
-    g : float
-        Gravity acceleration used for the potential energy, m/s2 (0 if GRAVITY == 0).
-    """
-
-    params: Mapping[str, Any]
-    dt: float
-    crowns: Crowns
-    material: Material
-    walls: Walls
-    impact: ImpactPoint
-    impact_step: int | None
-    release: FrameState | None
-    projectile_log: pd.DataFrame | None
-    g: float
+class RegistryError(TypeError):
+    """An analysis declaration conflicts with another one."""
 
 
-@dataclass
-class Results:
-    """Concluded results of one analysis."""
+class Results(dict):
+    """Free-form results: a dict whose keys are also attributes (MDAnalysis style)."""
 
-    crowns: dict[str, np.ndarray] = field(default_factory=dict)
-    sample: dict[str, np.ndarray] = field(default_factory=dict)
-    tables: dict[str, pd.DataFrame] = field(default_factory=dict)
+    def __getattr__(self, key: str) -> Any:
+        try:
+            return self[key]
+        except KeyError:
+            raise AttributeError(f"no result '{key}'; results hold {sorted(self)}") from None
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        self[key] = value
+
+
+#: name -> analysis class, in definition order.
+REGISTRY: dict[str, type["AnalysisBase"]] = {}
+
+
+def _register(cls: type["AnalysisBase"]) -> None:
+    if cls.name in REGISTRY or cls.name in PRODUCTS:
+        raise RegistryError(f"analysis name '{cls.name}' of {cls.__module__}.{cls.__qualname__} "
+                            f"is already taken")
+    unknown = set(cls.needs) - {PARTICLES, CONTACTS}
+    if unknown:
+        raise RegistryError(f"analysis '{cls.name}': needs {sorted(unknown)}; allowed: "
+                            f"{PARTICLES}, {CONTACTS}")
+    for table, cols in cls.columns.items():
+        taken = {c.name: "the index" for c in INDEX_COLUMNS.get(table, ())}
+        for other in REGISTRY.values():
+            taken.update({c.name: f"analysis '{other.name}'" for c in other.columns.get(table, ())})
+        names = [c.name for c in cols]
+        for name in names:
+            if name in taken:
+                raise RegistryError(f"analysis '{cls.name}': column '{name}' of table '{table}' "
+                                    f"is already produced by {taken[name]}")
+        if len(set(names)) != len(names):
+            raise RegistryError(f"analysis '{cls.name}': a column of table '{table}' is declared twice")
+        for c in cols:
+            if c.dtype not in ("int64", "float64"):
+                raise RegistryError(f"analysis '{cls.name}': column '{c.name}' has dtype "
+                                    f"{c.dtype!r}; allowed: int64, float64")
+    REGISTRY[cls.name] = cls
 
 
 class _Rows:
@@ -98,6 +147,8 @@ class _Rows:
             for key in self.keys:
                 value = np.asarray(row[key], dtype=float if self.scalar else None)
                 self.bufs[key] = np.empty((64,) + value.shape, dtype=value.dtype)
+        elif list(row) != self.keys:
+            raise ValueError(f"row keys {sorted(row)} differ from the first row's {sorted(self.keys)}")
         if self.n == len(next(iter(self.bufs.values()), ())):
             cap = max(64, int(self.n * 1.5))
             for key, buf in self.bufs.items():
@@ -124,20 +175,23 @@ class _Rows:
 
 
 class AnalysisBase:
-    """Base class: subclasses fill ``self._crowns`` / ``self._sample`` rows per frame.
+    """Base class of the analyses (see the module docstring)."""
 
-    Subclasses override :meth:`_prepare`, :meth:`_single_frame` and optionally
-    :meth:`_conclude`. ``_single_frame`` returns ``(crown_values, sample_values)``, two dicts of
-    name -> array of shape ``(n_crowns,)`` / scalar.
-    """
+    name: ClassVar[str] = ""
+    needs: ClassVar[frozenset[str]] = frozenset({PARTICLES, CONTACTS})
+    requires: ClassVar[tuple[str, ...]] = ()
+    columns: ClassVar[Mapping[str, tuple[Column, ...]]] = {}
 
-    name = "base"
+    def __init_subclass__(cls, register: bool = True, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if register and cls.__dict__.get("name"):
+            _register(cls)
 
     def __init__(self) -> None:
         self._results: Results | None = None
         self._crown_rows = _Rows(scalar=False)
         self._sample_rows = _Rows(scalar=True)
-        self.context: RunContext | None = None
+        self.context: "Run | None" = None
 
     @property
     def results(self) -> Results:
@@ -147,8 +201,8 @@ class AnalysisBase:
                                   "(run it with Runner.run first)")
         return self._results
 
-    def prepare(self, context: RunContext) -> None:
-        """Reset and prepare for a pass over the frames."""
+    def prepare(self, context: "Run") -> None:
+        """Reset and prepare for a pass over the frames of ``context``."""
         self.context = context
         self._results = None
         self._crown_rows, self._sample_rows = _Rows(scalar=False), _Rows(scalar=True)
@@ -156,27 +210,92 @@ class AnalysisBase:
 
     def single_frame(self, state: FrameState) -> None:
         """Process one frame."""
-        crowns, sample = self._single_frame(state)
-        self._crown_rows.append(crowns)
-        self._sample_rows.append(sample)
+        self._single_frame(state)
+
+    def record(self, crowns: Mapping[str, Any] | None = None,
+               sample: Mapping[str, Any] | None = None) -> None:
+        """Table helper: this frame's crown rows (arrays of shape ``(n_crowns,)``) and sample
+        values (scalars); call it once per frame with the same keys every time."""
+        if crowns:
+            self._crown_rows.append(crowns)
+        if sample:
+            self._sample_rows.append(sample)
 
     def conclude(self) -> None:
-        """Stack the per-frame rows into :attr:`results`."""
+        """Stack the recorded rows into :attr:`results` and let the analysis finish."""
         res = Results()
-        res.crowns.update(self._crown_rows.arrays())
-        res.sample.update(self._sample_rows.arrays())
+        crowns, sample = self._crown_rows.arrays(), self._sample_rows.arrays()
+        if crowns:
+            res.crowns = crowns
+        if sample:
+            res.sample = sample
         self._conclude(res)
         self._results = res
 
+    def table_columns(self, table: str) -> Any:
+        """What this analysis produced for ``table``: a dict of arrays (frame tables) or a
+        DataFrame; checked against the declared columns."""
+        declared = [c.name for c in self.columns.get(table, ())]
+        value = self.results.get(table)
+        if value is None:
+            if declared:
+                raise ValueError(f"analysis '{self.name}' declares table '{table}' but produced none")
+            return None
+        produced = list(value.keys() if isinstance(value, dict) else value.columns)
+        produced = [c for c in produced if c not in {i.name for i in INDEX_COLUMNS.get(table, ())}]
+        if sorted(produced) != sorted(declared):
+            extra = sorted(set(produced) - set(declared))
+            missing = sorted(set(declared) - set(produced))
+            raise ValueError(f"analysis '{self.name}', table '{table}': undeclared columns {extra}, "
+                             f"declared but missing {missing}")
+        return value
+
     # hooks -------------------------------------------------------------
-    def _prepare(self, context: RunContext) -> None:
+    def _prepare(self, context: "Run") -> None:
         pass
 
-    def _single_frame(self, state: FrameState) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    def _single_frame(self, state: FrameState) -> None:
         raise NotImplementedError
 
     def _conclude(self, results: Results) -> None:
         pass
+
+
+def table_analyses() -> tuple[str, ...]:
+    """Names of the registered analyses, in definition order."""
+    return tuple(REGISTRY)
+
+
+def analysis_needs(name: str) -> frozenset[str]:
+    """Dumps read by an analysis or product ``name``."""
+    if name in PRODUCTS:
+        return PRODUCTS[name]
+    return REGISTRY[name].needs
+
+
+def declared_columns(table: str) -> tuple[Column, ...]:
+    """Every column of ``table``: its index columns, then each registered analysis's."""
+    cols = list(INDEX_COLUMNS.get(table, ()))
+    for cls in REGISTRY.values():
+        cols.extend(cls.columns.get(table, ()))
+    return tuple(cols)
+
+
+def tables() -> tuple[str, ...]:
+    """Names of the tables any registered analysis produces, frame tables first."""
+    names = list(FRAME_TABLES)
+    for cls in REGISTRY.values():
+        names += [t for t in cls.columns if t not in names]
+    return tuple(names)
+
+
+def build(names: Iterable[str]) -> list[AnalysisBase]:
+    """Instances of the named analyses; an unknown name is an error listing the known ones."""
+    names = list(names)
+    unknown = [n for n in names if n not in REGISTRY]
+    if unknown:
+        raise ValueError(f"unknown analyses {unknown}; choose from {', '.join(REGISTRY)}")
+    return [REGISTRY[n]() for n in names]
 
 
 class Runner:
@@ -195,7 +314,7 @@ class Runner:
         self.progress = progress
         self.steps: np.ndarray | None = None
 
-    def run(self, states: Iterable[FrameState], context: RunContext) -> "Runner":
+    def run(self, states: Iterable[FrameState], context: "Run") -> "Runner":
         """Feed every state to every analysis, then conclude them all."""
         for analysis in self.analyses:
             analysis.prepare(context)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from postproc.analysis.base import AnalysisBase
+from postproc.analysis.base import AnalysisBase, column
 from postproc.geometry import crown_sum
 from postproc.state import FrameState
 
@@ -30,6 +30,16 @@ class Coordination(AnalysisBase):
     """Coordination numbers of all, strongly and weakly loaded grains."""
 
     name = "coordination"
+    _cols = (
+        column("n_particles", "-", "grains whose centre is in the crown / in the sample", "int64"),
+        column("z", "-", "coordination number: grain-grain contacts per grain"),
+        column("z_strong", "-", "coordination number of the strongly loaded grains"),
+        column("z_weak", "-", "coordination number of the weakly loaded grains (rattlers included)"),
+        column("n_strong_particles", "-", "strongly loaded grains (largest Fn > mean_fn)", "int64"),
+        column("n_weak_particles", "-", "weakly loaded grains", "int64"),
+        column("n_rattlers", "-", "grains without grain-grain contact", "int64"),
+    )
+    columns = {"crowns": _cols, "sample": _cols}
 
     def _single_frame(self, s: FrameState):
         n = s.crowns.n
@@ -59,4 +69,4 @@ class Coordination(AnalysisBase):
             "z_strong": float(c[strong].sum() / ns) if ns else np.nan,
             "z_weak": float(c[weak].sum() / nw) if nw else np.nan,
         }
-        return crowns, sample
+        self.record(crowns, sample)

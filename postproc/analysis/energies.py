@@ -46,12 +46,15 @@ Whole sample (one value per frame):
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
-from postproc.analysis.base import AnalysisBase, Results, RunContext
+from postproc.analysis.base import AnalysisBase, Results, column
 from postproc.geometry import crown_sum
 from postproc.state import FrameState
 
+log = logging.getLogger(__name__)
 
 def strain_energy_total(state: FrameState) -> float:
     """All contact strain energy of a frame (particle contacts + walls), J."""
@@ -117,12 +120,49 @@ def spring_state(state: FrameState) -> tuple[tuple[np.ndarray, ...], tuple[np.nd
     return pc, wc
 
 
+_EK = ("ek_trans", "ek_rot", "ek")
+
+
 class Energies(AnalysisBase):
     """Energies per crown and the whole-sample energy budget."""
 
     name = "energies"
+    columns = {
+        "crowns": (
+            column("ek_trans", "J", "translational kinetic energy of the crown's grains"),
+            column("ek_rot", "J", "rotational kinetic energy (I = 2/5 m r^2)"),
+            column("ek", "J", "kinetic energy ek_trans + ek_rot"),
+            column("es_normal", "J", "normal strain energy (2/5) Fn delta of grain-grain and wall "
+                                     "contacts whose contact point is in the crown"),
+            column("es_tangential", "J", "tangential strain energy Ft^2/(2 kt) of the same contacts"),
+            column("es", "J", "es_normal + es_tangential"),
+            column("es_projectile", "J", "strain energy of projectile-grain contacts with contact "
+                                         "point in the crown (not in es)"),
+        ),
+        "sample": (
+            column("ek_material", "J", "kinetic energy of all grains"),
+            column("ek_projectile", "J", "kinetic energy of the projectile"),
+            column("es", "J", "strain energy of all contacts: grain-grain, projectile-grain and walls"),
+            column("es_wall", "J", "part of es in particle-wall contacts"),
+            column("es_projectile", "J", "part of es in projectile-grain contacts"),
+            column("ep_gravity", "J", "gravitational potential energy change since release "
+                                      "(all particles)"),
+            column("e_total", "J", "ek_material + ek_projectile + es + ep_gravity"),
+            column("e_input", "J", "e_total at release: projectile energy + energy stored in the "
+                                   "deposit"),
+            column("e_projectile_release", "J", "projectile kinetic energy at release "
+                                                "(1/2 m V^2 + spin)"),
+            column("e_spring_source", "J", "cumulative energy injected by the tangential spring's "
+                                           "stiffness change, sum 1/2 |xi|^2 dkt between dump "
+                                           "frames (trapezoid)"),
+            column("w_friction", "J", "e_input + e_spring_source - e_total: energy dissipated by "
+                                      "friction"),
+            column("ke_liggghts", "J", "LIGGGHTS ke_trans + ke_rot of all particles "
+                                       "(projectile.txt); NaN where absent"),
+        ),
+    }
 
-    def _prepare(self, context: RunContext) -> None:
+    def _prepare(self, context) -> None:
         rel = context.release
         self._steps: list[int] = []
         self._spring_prev: tuple | None = None  # spring_state of the previous frame
@@ -138,9 +178,7 @@ class Energies(AnalysisBase):
         self._e_input = kinetic_energy_total(rel) + strain_energy_total(rel)
         if rel.step != 0:
             # a missing step-0 frame is tolerated, but the budget then starts later
-            import logging
-            logging.getLogger(__name__).warning("no step-0 frame: energy input taken at step %d",
-                                                rel.step)
+            log.warning("no step-0 frame: energy input taken at step %d", rel.step)
 
     def _single_frame(self, s: FrameState):
         self._steps.append(s.step)
@@ -191,7 +229,7 @@ class Energies(AnalysisBase):
         sample["e_projectile_release"] = self._e_proj_release
         sample["e_spring_source"] = self._spring(s)
         sample["w_friction"] = self._e_input + sample["e_spring_source"] - sample["e_total"]
-        return crowns, sample
+        self.record(crowns, sample)
 
     def _spring(self, s: FrameState) -> float:
         """Cumulative tangential-spring source S up to this frame, J (0 at the first frame)."""

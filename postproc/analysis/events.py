@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from postproc.analysis.base import AnalysisBase, RunContext
+from postproc.analysis.base import AnalysisBase, column
 from postproc.geometry import crown_sum
 from postproc.state import FrameState
 
@@ -84,8 +84,15 @@ class Events(AnalysisBase):
     """Cumulative openings, creations and strong/weak transfers."""
 
     name = "events"
+    requires = ("networks",)  # transfers are between the networks' strong and weak classes
+    _cols = tuple(column(f"{k}_cum", "-", f"cumulative {meaning} since the first impact frame",
+                         "int64")
+                  for k, meaning in zip(EVENT_NAMES, ("contact openings", "contact creations",
+                                                      "weak -> strong transfers",
+                                                      "strong -> weak transfers")))
+    columns = {"crowns": _cols, "sample": _cols}
 
-    def _prepare(self, context: RunContext) -> None:
+    def _prepare(self, context) -> None:
         self._start = context.impact_step
         self._prev: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         n = context.crowns.n
@@ -107,4 +114,4 @@ class Events(AnalysisBase):
         self._prev = (keys, strong, crown)
         crowns = {f"{k}_cum": self._cum[k].copy() for k in EVENT_NAMES}
         sample = {f"{k}_cum": self._tot[k] for k in EVENT_NAMES}
-        return crowns, sample
+        self.record(crowns, sample)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from postproc.analysis.base import AnalysisBase
+from postproc.analysis.base import AnalysisBase, column
 from postproc.geometry import crown_sum
 from postproc.state import FrameState
 
@@ -23,6 +23,21 @@ class Networks(AnalysisBase):
     """Contact counts of the strong and weak networks, KE of strongly/weakly loaded grains."""
 
     name = "networks"
+    _counts = (
+        column("n_contacts", "-", "grain-grain contacts (delta > 0), by contact point", "int64"),
+        column("n_strong", "-", "of which strong (Fn > mean_fn of the whole sample)", "int64"),
+        column("n_weak", "-", "of which weak (Fn <= mean_fn)", "int64"),
+        column("ek_strong_particles", "J", "kinetic energy of the strongly loaded grains"),
+        column("ek_weak_particles", "J", "kinetic energy of the weakly loaded grains"),
+    )
+    columns = {
+        "crowns": _counts,
+        "sample": (
+            column("mean_fn", "N", "mean normal force of the grain-grain contacts"),
+            *_counts,
+            column("n_projectile_contacts", "-", "projectile-grain contacts", "int64"),
+        ),
+    }
 
     def _single_frame(self, s: FrameState):
         n = s.crowns.n
@@ -51,4 +66,4 @@ class Networks(AnalysisBase):
             "ek_strong_particles": float(ek[sp].sum()),
             "ek_weak_particles": float(ek[wp].sum()),
         }
-        return crowns, sample
+        self.record(crowns, sample)

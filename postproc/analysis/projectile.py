@@ -17,18 +17,30 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
-from postproc.analysis.base import AnalysisBase, Results
-from postproc.material import kinetic_energy
+from postproc.analysis.base import AnalysisBase, Results, column
+from postproc.material import gravity_of, kinetic_energy
 from postproc.state import FrameState
 
-PROJECTILE_TABLE_COLUMNS = ("step", "time", "x", "y", "vx", "vy", "omega", "ek", "n_contacts",
-                            "fx", "fy", "y_low")
-
-
 class Projectile(AnalysisBase):
-    """Projectile table from the dumps."""
+    """Projectile table from the dumps (or from projectile.txt when no dump is written)."""
 
     name = "projectile"
+    # without dumps, `postproc analyse` builds the same table from projectile.txt, which the
+    # impact deck always writes: this analysis switches no dump on
+    needs = frozenset()
+    columns = {"projectile": (
+        column("x", "m", "centre x"),
+        column("y", "m", "centre y"),
+        column("vx", "m/s", "velocity x"),
+        column("vy", "m/s", "velocity y"),
+        column("omega", "rad/s", "angular velocity about z"),
+        column("ek", "J", "kinetic energy 1/2 m v^2 + 1/5 m r^2 omega^2"),
+        column("n_contacts", "-", "contacts with grains and walls (-1: unknown, projectile.txt "
+                                  "only)", "int64"),
+        column("fx", "N", "total contact force x (gravity excluded)"),
+        column("fy", "N", "total contact force y (gravity excluded)"),
+        column("y_low", "m", "lowest point y - r"),
+    )}
 
     def _prepare(self, context) -> None:
         self._rows: list[tuple] = []
@@ -50,15 +62,14 @@ class Projectile(AnalysisBase):
         self._rows.append((s.step, p.x[r], p.y[r], p.vx[r], p.vy[r], p.omegaz[r],
                            float(tr + rot), int(as1.sum() + as2.sum()) + n_wall, fx, fy,
                            p.y[r] - p.radius[r]))
-        return {}, {}
 
     def _conclude(self, results: Results) -> None:
-        cols = [c for c in PROJECTILE_TABLE_COLUMNS if c != "time"]
+        cols = ["step"] + [c.name for c in self.columns["projectile"]]
         df = pd.DataFrame(self._rows, columns=cols)
         df.insert(1, "time", df["step"].to_numpy(float) * self.context.dt)
         df["step"] = df["step"].astype(np.int64)
         df["n_contacts"] = df["n_contacts"].astype(np.int64)
-        results.tables["projectile"] = df
+        results.projectile = df
 
 
 def _with_release_row(log_df: pd.DataFrame, params: Mapping[str, Any], m: float, g: float
@@ -86,7 +97,7 @@ def projectile_table_from_log(log_df: pd.DataFrame, params: Mapping[str, Any], d
     """
     r = float(params.get("RP_RM", 1.0)) * float(params["RM"])
     m = float(params["RHO"]) * 4.0 / 3.0 * np.pi * r ** 3
-    g = float(params.get("G_ACC", 9.81)) if int(params.get("GRAVITY", 0)) == 1 else 0.0
+    g = gravity_of(params)
     log_df = _with_release_row(log_df, params, m, g)
     vx, vy, om = (log_df[k].to_numpy(float) for k in ("vx", "vy", "omega"))
     tr, rot = kinetic_energy(m, r, vx, vy, om)

@@ -21,27 +21,22 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
-import re
 from pathlib import Path
+from typing import Sequence
 
 from postproc.io.dump import find_markers
+from postproc.layout import CONTACTS, FINAL, PARTICLES, PROJECTILE, RUN_JSON, RunFolder
 
 log = logging.getLogger(__name__)
 
-_CHECKPOINT = re.compile(r"^checkpoint\.(\d+)\.restart$")
-DUMPS = ("particles.dump", "contacts.dump")
-OUTPUTS = (*DUMPS, "projectile.txt", "final.dump", "run.json")
+DUMPS = (PARTICLES, CONTACTS)
+OUTPUTS = (*DUMPS, PROJECTILE, FINAL, RUN_JSON)
 KEY_FILE = "resume.key"
 
 
 def checkpoints(run_dir: Path) -> dict[int, Path]:
     """Checkpoint restarts of a run folder, by step."""
-    found = {}
-    for path in Path(run_dir).glob("checkpoint.*.restart"):
-        match = _CHECKPOINT.match(path.name)
-        if match:
-            found[int(match.group(1))] = path
-    return dict(sorted(found.items()))
+    return RunFolder(run_dir).checkpoints()
 
 
 def last_printed_step(path: Path) -> int:
@@ -93,18 +88,24 @@ def truncate_print_after(path: Path, step: int) -> None:
     os.truncate(path, keep)
 
 
-DECKS = Path(__file__).resolve().parents[2] / "decks"
+def run_key(deck_args: str, deck_files: Sequence[Path]) -> str:
+    """Fingerprint of a run: its deck arguments and the path and text of each deck file it runs.
 
-
-def run_key(deck_args: str, decks: Path = DECKS) -> str:
-    """Fingerprint of a run: its deck arguments and the text of every deck file."""
+    Parameters
+    ----------
+    deck_args : str
+        The deck arguments other than OUT/DEPOSIT/RESUME (white space is normalised).
+    deck_files : sequence of Path
+        The deck files the run includes (the rule's deck inputs), as given.
+    """
     digest = hashlib.sha256(" ".join(deck_args.split()).encode())
-    for path in sorted(decks.rglob("*.lig")):
-        digest.update(path.relative_to(decks).as_posix().encode() + b"\0" + path.read_bytes())
+    for path in sorted(Path(p) for p in deck_files):
+        digest.update(path.as_posix().encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()
 
 
-def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str) -> list[str]:
+def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str,
+                    deck_files: Sequence[Path]) -> list[str]:
     """Make ``run_dir`` ready for an impact run; return the ``-var`` arguments it needs.
 
     Parameters
@@ -115,6 +116,8 @@ def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str) -> list[
         The deposit restart to start from when there is nothing to resume.
     deck_args : str
         The other deck arguments; a resume needs the same ones.
+    deck_files : sequence of Path
+        The deck files of the run; a resume needs them unchanged.
 
     Returns
     -------
@@ -124,9 +127,9 @@ def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str) -> list[
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     key_path = run_dir / KEY_FILE
-    key = run_key(deck_args)
+    key = run_key(deck_args, deck_files)
     same_run = key_path.is_file() and key_path.read_text().strip() == key
-    printed = last_printed_step(run_dir / "projectile.txt")
+    printed = last_printed_step(run_dir / PROJECTILE)
     complete = [s for s in checkpoints(run_dir) if s < printed] if same_run else []
     if complete:
         step = max(complete)
@@ -135,8 +138,8 @@ def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str) -> list[
                 path.unlink()
         for name in DUMPS:
             truncate_dump_before(run_dir / name, step)
-        truncate_print_after(run_dir / "projectile.txt", step)
-        for name in ("final.dump", "run.json"):
+        truncate_print_after(run_dir / PROJECTILE, step)
+        for name in (FINAL, RUN_JSON):
             (run_dir / name).unlink(missing_ok=True)
         log.info("%s: resuming from the checkpoint of step %d", run_dir, step)
         return ["-var", "RESUME", "1", "-var", "DEPOSIT", str(checkpoints(run_dir)[step])]

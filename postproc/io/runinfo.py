@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import re
 import subprocess
-import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
+
+from postproc.io.atomic import atomic_write_text
+from postproc.layout import DECK_LOG, PARAMS, RULE_LOG, RUN_JSON
 
 log = logging.getLogger(__name__)
 
@@ -91,8 +92,12 @@ def liggghts_version(log_path: Path | None = None, binary: str = "liggghts") -> 
 
 
 def git_revision(repo: Path | None = None) -> str:
-    """Current git revision of the project, with ``-dirty`` if the tree has changes."""
-    repo = repo or Path(__file__).resolve().parents[2]
+    """Git revision of the project that ran, with ``-dirty`` if its tree has changes.
+
+    ``repo`` defaults to the working directory: decks are run from the project root (their
+    ``include`` lines are relative to it), so that is the checkout whose decks ran.
+    """
+    repo = repo or Path.cwd()
     try:
         rev = subprocess.run(["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True,
                              text=True, check=True).stdout.strip()
@@ -103,22 +108,9 @@ def git_revision(repo: Path | None = None) -> str:
     return rev + ("-dirty" if dirty else "")
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _banner_log(run_dir: Path) -> Path | None:
     """The rule's log (LIGGGHTS stdout) starts with the version banner; the deck's log does not."""
-    for name in ("liggghts.log", "log.liggghts"):
+    for name in (RULE_LOG, DECK_LOG):
         path = Path(run_dir) / name
         if path.is_file():
             with open(path, errors="replace") as handle:
@@ -130,7 +122,7 @@ def _banner_log(run_dir: Path) -> Path | None:
 def require_finished(run_dir: Path, phase: str) -> None:
     """Refuse a run whose deck did not reach its last line (``DEPOSIT done`` / ``IMPACT done``)."""
     marker = f"{phase.upper()} done"
-    log_path = Path(run_dir) / "log.liggghts"
+    log_path = Path(run_dir) / DECK_LOG
     text = log_path.read_text(errors="replace") if log_path.is_file() else ""
     if marker not in text:
         raise RunInfoError(f"{log_path}: no '{marker}' line: LIGGGHTS did not finish this run "
@@ -166,7 +158,7 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
         The written ``run.json``.
     """
     run_dir = Path(run_dir)
-    params, units, effects = parse_params(run_dir / "params.txt")
+    params, units, effects = parse_params(run_dir / PARAMS)
     if check_finished:
         require_finished(run_dir, str(params.get("PHASE", "")))
     info: dict[str, Any] = {
@@ -178,15 +170,15 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
         "effects": effects,
         "params": params,
         "units": units,
-        "files": sorted(p.name for p in run_dir.iterdir() if p.is_file() and p.name != "run.json"),
+        "files": sorted(p.name for p in run_dir.iterdir() if p.is_file() and p.name != RUN_JSON),
     }
-    info["wall_time_s"], info["mpi_ranks"] = loop_time(run_dir / "log.liggghts")
+    info["wall_time_s"], info["mpi_ranks"] = loop_time(run_dir / DECK_LOG)
     info["dump_bytes"] = sum(p.stat().st_size for p in run_dir.glob("*.dump") if p.name != "final.dump")
     if scene is not None:
         info["scene"] = scene
     if extra:
         info.update(extra)
-    out = run_dir / "run.json"
+    out = run_dir / RUN_JSON
     atomic_write_text(out, json.dumps(info, indent=2, sort_keys=False) + "\n")
     log.info("wrote %s", out)
     return out
@@ -194,7 +186,7 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
 
 def load_run(run_dir: Path) -> dict[str, Any]:
     """Read ``run_dir/run.json``; a missing file means the run did not complete."""
-    path = Path(run_dir) / "run.json"
+    path = Path(run_dir) / RUN_JSON
     if not path.is_file():
         raise RunInfoError(f"{path}: missing; the run did not finish (run.json is written last)")
     return json.loads(path.read_text())

@@ -13,8 +13,10 @@ rule analyse:
         run_dir=input_dir,
         out=output_dir,
         analyses=analyses_arg,
+        crown_width=crown_width,
     shell:
-        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses} -q > {log} 2>&1"
+        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses}"
+        " --crown-width-rm {params.crown_width} -q > {log} 2>&1"
 
 
 rule figures:

@@ -10,17 +10,20 @@ sys.path.insert(0, workflow.basedir)
 # rules call the `postproc` of the interpreter that runs this workflow (.venv)
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
-from postproc.scene import (SCENE_DIR, SceneError, deposit_key, deposit_vars, expand_runs, impact_vars,
+from postproc.liggghts import prefix_shell
+from postproc.scene import (SceneError, deposit_key, deposit_vars, expand_runs, impact_vars, list_scenes,
                             load_scene, table_analyses, var_args, wants_figures)
+
+SCENE_DIR = Path(workflow.basedir) / "workflows" / "scenes"
 
 
 def _deposit_owners():
     """Deposit key -> the first scene file (by name) with that sample: scenes that share a
     sample share one deposition, results/<owner>/deposit/, even across invocations."""
     owners = {}
-    for path in sorted(SCENE_DIR.glob("*.yaml")):
+    for name in list_scenes(SCENE_DIR):
         try:
-            owners.setdefault(deposit_key(load_scene(path)), path.stem)
+            owners.setdefault(deposit_key(load_scene(SCENE_DIR / f"{name}.yaml")), name)
         except SceneError:
             continue  # a broken scene that is not requested must not stop the others
     return owners
@@ -29,7 +32,8 @@ def _deposit_owners():
 def _load_runs(cfg):
     """Runs by id and deposits by id; a bad config or scene stops here with one line."""
     try:
-        runs = {run.run_id: run for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)")}
+        runs = {run.run_id: run
+                for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)", SCENE_DIR)}
     except SceneError as exc:
         sys.stderr.write(f"Error in the workflow input: {exc}\n")
         sys.exit(1)
@@ -59,9 +63,8 @@ wildcard_constraints:
 
 
 def liggghts_command(wildcards, threads):
-    """stdbuf keeps LIGGGHTS's error text when MPI aborts; mpirun only for more than one rank."""
-    mpi = f"mpirun --allow-run-as-root -np {threads} " if int(threads) > 1 else ""
-    return f"stdbuf -o0 -e0 {mpi}liggghts"
+    """The launcher of postproc.liggghts (stdbuf, mpirun for more than one rank, -log none)."""
+    return prefix_shell(int(threads))
 
 
 DECK_FILES = sorted(str(p) for p in Path("decks").rglob("*.lig"))  # a deck edit re-runs the phases
@@ -92,6 +95,11 @@ def deposit_restart(wildcards):
 
 def analyses_arg(wildcards):
     return ",".join(table_analyses(RUNS[wildcards.run].scene))
+
+
+def crown_width(wildcards):
+    """The scene's crown width in Rm, passed to every command that assigns crowns."""
+    return RUNS[wildcards.run].scene["crowns"]["width_rm"]
 
 
 def swept_scenes():

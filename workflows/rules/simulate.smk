@@ -16,7 +16,7 @@ rule deposit:
         vars=deposit_args,
         liggghts=liggghts_command,
     shell:
-        "{params.liggghts} -echo none -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
+        "{params.liggghts} -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.dep} >> {log} 2>&1"
 
 
@@ -36,7 +36,8 @@ rule impact:
     shell:
         # postproc checkpoint resumes a killed run from its latest complete checkpoint
         # (or clears the folder for a fresh start) and prints the matching -var arguments
-        "{params.liggghts} -echo none -in decks/impact.lig -var OUT {params.out}"
-        " $(postproc checkpoint {params.out} --fallback {input.restart} --key '{params.vars}')"
+        "{params.liggghts} -in decks/impact.lig -var OUT {params.out}"
+        " $(postproc checkpoint {params.out} --fallback {input.restart} --key '{params.vars}'"
+        " --decks {input.decks})"
         " {params.vars} > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"

@@ -10,8 +10,9 @@ rule vtk:
         "results/{run}/vtk.log",
     params:
         run_dir=input_dir,
+        crown_width=crown_width,
     shell:
-        "postproc vtk {params.run_dir} --out {output} -q > {log} 2>&1"
+        "postproc vtk {params.run_dir} --out {output} --crown-width-rm {params.crown_width} -q > {log} 2>&1"
 
 
 # snapshots before the impact, at the kinetic-energy peak of crown 1 (found in one
@@ -25,5 +26,6 @@ rule render:
         "results/{run}/render.log",
     params:
         run_dir=input_dir,
+        crown_width=crown_width,
     shell:
-        "postproc render {params.run_dir} --out {output} > {log} 2>&1"
+        "postproc render {params.run_dir} --out {output} --crown-width-rm {params.crown_width} > {log} 2>&1"

@@ -1,0 +1,49 @@
+# _base: every key of a scene, at the values of Bourrier, Nicot & Darve (2010), sec. 2.1.
+# Every scene of this folder is an overlay: it names only what it changes, and is merged over
+# this file (or over the scene named by its `base:` key). Not a scene itself (name starts with _).
+description: "Bourrier et al. (2010): 100 Rm x 50 Rm quasi-2D sample, Rp = Rm, 20 m/s normal impact, 3 s"
+sample:
+  rm: 0.3                 # [m] mean particle radius
+  mass_ratio: 10          # [-] mass of largest / smallest particle
+  length_rm: 100          # [Rm] sample length after trimming
+  depth_rm: 50            # [Rm] sample depth after trimming
+  seed: 1                 # [-] seed index (mapped to a distinct prime > 10000)
+  material:
+    density: 2650         # [kg/m3]
+    shear_modulus: 4.0e10 # [Pa]
+    poisson_ratio: 0.25   # [-]
+deposition:
+  friction_deg: 0         # [deg] frictionless deposition: dense sample
+  restitution: 0.5        # [-] normal damping while depositing
+  fill: 1.15              # [-] particles created / particles needed for depth_rm
+  ke_stop: 1.0e-3         # [J] mean KE per particle that ends the deposition
+  t_min: 1.0              # [s]
+  t_max: 20.0             # [s]
+impact:
+  projectile_radius_rm: 1.0  # [Rm]
+  speed: 20.0             # [m/s]
+  angle_deg: 0.0          # [deg] from the inward normal
+  spin: 0.0               # [rad/s]
+  x_offset_rm: 0.0        # [Rm] from the sample middle
+effects:
+  gravity: true
+  friction: true
+  friction_deg: 30.0      # [deg] after deposition
+  damping: false          # no viscous damping: friction is the only dissipation
+  restitution: 1.0        # [-] used only when damping is true
+  rolling: false          # rolling resistance (epsd2)
+  rolling_coefficient: 0.0  # [-] used only when rolling is true
+  walls:
+    bottom: true
+    sides: true
+numerics:
+  dt_fraction: 0.1        # [-] of the Rayleigh time of the smallest particle
+  dt_hertz_fraction: 0.05 # [-] of the Hertz time at the impact speed (upper bound on dt)
+  dump_every: 100         # [steps]
+  t_end: 3.0              # [s] after release
+  ke_end: 0.0             # [J] end once the grains' KE falls below this (0: off)
+  end_on_rebound: false   # end once the projectile has rebounded and left contact
+  checkpoint_dt: 0.5      # [s]
+crowns:
+  width_rm: 6.0           # [Rm] thickness of the concentric crowns (paper: 6 Rm)
+analyses: [energies, coordination, networks, events, ejecta, projectile]
