@@ -20,17 +20,17 @@ def _dump_line_columns(deck: Path, dump_id: str) -> list[str]:
 
 
 def test_particle_dump_line_follows_the_contract() -> None:
-    cols = _dump_line_columns(REPO / "decks/effects/output_particles.lig", "dump_particles")
+    cols = _dump_line_columns(REPO / "decks/outputs/particles.lig", "dump_particles")
     assert cols == contract.headers(contract.PARTICLE_COLUMNS)
 
 
 def test_contact_dump_line_follows_the_contract() -> None:
-    cols = _dump_line_columns(REPO / "decks/effects/output_contacts.lig", "dump_contacts")
+    cols = _dump_line_columns(REPO / "decks/outputs/contacts.lig", "dump_contacts")
     assert cols == contract.headers(contract.CONTACT_COLUMNS)
 
 
 def test_projectile_print_follows_the_contract() -> None:
-    text = (REPO / "decks/effects/output_projectile.lig").read_text()
+    text = (REPO / "decks/outputs/projectile.lig").read_text()
     title = re.search(r'title "# ([^"]+)"', text).group(1).split()
     assert title == contract.headers(contract.PROJECTILE_COLUMNS)
 

@@ -1,7 +1,7 @@
 """The dump column contract: which column of each LIGGGHTS output is what.
 
 This module is the single source of truth shared by the decks that write the files
-(``decks/effects/output_*.lig``) and the readers that parse them. ``tests/test_contract.py``
+(``decks/outputs/*.lig``) and the readers that parse them. ``tests/test_contract.py``
 checks both the deck lines and the headers of real dumps against it.
 
 All quantities are SI. The simulation is a quasi-2D slab (all centres at z = 0), so z, vz,
@@ -38,7 +38,7 @@ class Column:
     meaning: str
 
 
-#: ``dump custom`` of effects/output_particles.lig, one row per particle.
+#: ``dump custom`` of outputs/particles.lig, one row per particle.
 PARTICLE_COLUMNS: tuple[Column, ...] = (
     Column("id", "id", "-", "int64", "particle id"),
     Column("type", "type", "-", "int64", "atom type: 1 grain, 2 projectile"),
@@ -53,7 +53,7 @@ PARTICLE_COLUMNS: tuple[Column, ...] = (
     Column("v_fwall_y", "fwall_y", "N", "float64", "sum of wall forces on the particle, y"),
 )
 
-#: ``dump local`` of ``compute pair/gran/local id force history delta`` (effects/output_contacts.lig),
+#: ``dump local`` of ``compute pair/gran/local id force history delta`` (outputs/contacts.lig),
 #: one row per neighbour pair within the force cut-off; rows with delta <= 0 do not touch.
 CONTACT_COLUMNS: tuple[Column, ...] = (
     Column("c_contacts[1]", "id1", "-", "int64", "id of the first particle"),
@@ -67,7 +67,7 @@ CONTACT_COLUMNS: tuple[Column, ...] = (
     Column("c_contacts[10]", "delta", "m", "float64", "overlap r1 + r2 - |x1 - x2|"),
 )
 
-#: ``fix print`` of effects/output_projectile.lig, one line per output step (from DUMP_EVERY on).
+#: ``fix print`` of outputs/projectile.lig, one line per output step (from DUMP_EVERY on).
 PROJECTILE_COLUMNS: tuple[Column, ...] = (
     Column("step", "step", "-", "int64", "time step (0 = release)"),
     Column("x", "x", "m", "float64", "projectile centre x"),
