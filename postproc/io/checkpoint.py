@@ -1,6 +1,6 @@
 """Restart a killed impact run from its latest complete checkpoint, without mixing frames.
 
-``decks/effects/output_checkpoint.lig`` writes ``checkpoint.<step>.restart`` every CKPT_DT at
+``decks/outputs/checkpoint.lig`` writes ``checkpoint.<step>.restart`` every CKPT_DT at
 a multiple of DUMP_EVERY. A checkpoint at step s is known to be complete once
 ``projectile.txt`` holds a line of a later step: LIGGGHTS writes the restart at the end of
 step s and prints the projectile line of step s + DUMP_EVERY only after that.
