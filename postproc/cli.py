@@ -195,7 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
                                              "prints the deck's -var arguments")
     ckp.add_argument("run_dir", help="the impact deck's OUT folder")
     ckp.add_argument("--fallback", required=True, help="deposit restart for a fresh start")
-    ckp.add_argument("--key", default="", help="the other deck arguments; a resume needs the same")
+    ckp.add_argument("--key", default="", help="the other deck arguments, as one word: --key='-var A 1 ...'; "
+                                               "a resume needs the same")
     ckp.add_argument("--decks", nargs="+", help="the deck files of the run; a resume needs them "
                                                 "unchanged (default: every .lig under ./decks)")
     ckp.set_defaults(func=_cmd_checkpoint)

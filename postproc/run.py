@@ -101,6 +101,24 @@ class DumpSource:
             yield p, c
 
 
+class FrameListSource:
+    """Frames held in memory: hand-made frames for tests and examples (same interface as the
+    dumps)."""
+
+    def __init__(self, frames: Sequence[tuple[ParticleFrame, ContactFrame | None]]) -> None:
+        self._frames = list(frames)
+        self.steps = np.array([p.step for p, _ in self._frames], dtype=np.int64)
+
+    def __len__(self) -> int:
+        return len(self._frames)
+
+    def pairs(self, indices: Iterable[int] | None = None, contacts: bool = True
+              ) -> Iterator[tuple[ParticleFrame, ContactFrame | None]]:
+        for k in range(len(self)) if indices is None else indices:
+            p, c = self._frames[int(k)]
+            yield p, (c if contacts else None)
+
+
 def load_run_json(run_dir: Path) -> dict[str, Any]:
     """Read RUN_DIR/run.json; its absence marks an incomplete run."""
     path = RunFolder(run_dir).run_json
@@ -189,6 +207,30 @@ class Run:
         folder = RunFolder(Path(run_dir))
         info = load_run_json(folder.root)
         return cls(folder, info, DumpSource.open(folder, allow_truncated), crown_width_rm)
+
+    @classmethod
+    def from_frames(cls, frames: Sequence[tuple[ParticleFrame, ContactFrame | None]],
+                    params: dict[str, Any], dt: float, *, crowns: Crowns | None = None,
+                    impact: ImpactPoint | None = None, impact_step: int | None = None,
+                    material: Material | None = None, walls: Walls | None = None) -> "Run":
+        """A run over frames held in memory (tests, examples).
+
+        ``params`` needs ``RM`` unless ``crowns`` is given; ``impact``/``impact_step`` replace
+        the search for the first impact frame when given; ``material`` and ``walls`` replace
+        the ones built from ``params``.
+        """
+        params = {"RM": 1.0, "G": 1.0, "NU": 0.25, **params}
+        run = cls(RunFolder(Path("<memory>")), {"params": params, "dt": dt}, FrameListSource(frames))
+        if impact is not None or crowns is not None:
+            point = impact if impact is not None else crowns.centre  # type: ignore[union-attr]
+            run.__dict__["_impact"] = (point, impact_step)
+        if crowns is not None:
+            run.__dict__["crowns"] = crowns
+        if material is not None:
+            run.material = material
+        if walls is not None:
+            run.walls = walls
+        return run
 
     # ------------------------------------------------------------ what the run holds
     @property

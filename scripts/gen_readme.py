@@ -1,4 +1,5 @@
-"""Fill the generated sections of README.md from docs/*.md (never edit them by hand).
+"""Fill the generated sections of README.md from docs/*.md and the tables section of
+postproc/README.md from the analysis registry (never edit them by hand).
 
 A section is ``<!-- BEGIN docs/NAME.md -->`` ... ``<!-- END docs/NAME.md -->``; its body is
 replaced by the current text of docs/NAME.md (or a note that it has not been generated).
@@ -25,16 +26,29 @@ def render(text: str) -> str:
     return SECTION.sub(body, text)
 
 
+TABLES = re.compile(r"(<!-- BEGIN TABLES [^\n]*-->\n)(.*?)(<!-- END TABLES -->)", re.S)
+
+
+def render_tables(text: str) -> str:
+    """postproc/README.md: the tables section from the analysis registry's declarations."""
+    from postproc.tables import markdown_docs
+
+    return TABLES.sub(lambda m: f"{m.group(1)}{markdown_docs()}{m.group(3)}", text)
+
+
 def main() -> int:
-    readme = REPO / "README.md"
-    text = readme.read_text()
-    new = render(text)
-    if "--check" in sys.argv:
+    stale = []
+    for path, fill in ((REPO / "README.md", render), (REPO / "postproc" / "README.md", render_tables)):
+        text = path.read_text()
+        new = fill(text)
         if new != text:
-            print("README.md generated sections are out of date: run scripts/gen_readme.py", file=sys.stderr)
-            return 1
-        return 0
-    readme.write_text(new)
+            stale.append(path.relative_to(REPO))
+            if "--check" not in sys.argv:
+                path.write_text(new)
+    if stale and "--check" in sys.argv:
+        print(f"generated sections of {', '.join(map(str, stale))} are out of date: run "
+              "scripts/gen_readme.py", file=sys.stderr)
+        return 1
     return 0
 
 
