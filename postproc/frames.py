@@ -87,6 +87,10 @@ class ParticleFrame:
     def __len__(self) -> int:
         return int(self.id.size)
 
+    def copy(self) -> "ParticleFrame":
+        """A frame owning its arrays (a live frame's arrays may be views of LIGGGHTS memory)."""
+        return ParticleFrame(self.step, *(np.array(getattr(self, c.name)) for c in PARTICLE_COLUMNS))
+
     def index_of(self, ids: np.ndarray) -> np.ndarray:
         """Row index of each id.
 
@@ -153,6 +157,10 @@ class ContactFrame:
 
     def __len__(self) -> int:
         return int(self.id1.size)
+
+    def copy(self) -> "ContactFrame":
+        """A frame owning its arrays."""
+        return ContactFrame(self.step, *(np.array(getattr(self, c.name)) for c in CONTACT_COLUMNS))
 
     @property
     def keys(self) -> np.ndarray:

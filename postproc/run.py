@@ -32,6 +32,10 @@ from postproc.walls import Walls
 log = logging.getLogger(__name__)
 
 
+#: Frames a streaming source holds in memory while looking for the first impact frame.
+STREAM_HOLD_FRAMES = 20000
+
+
 class IncompleteRunError(ValueError):
     """The run folder lacks run.json or a needed output."""
 
@@ -310,6 +314,39 @@ class Run:
         """
         if self.source is None:
             raise IncompleteRunError(f"{self.folder.root}: no particle dump (DUMP_PARTICLES = 0?)")
+        if getattr(self.source, "streaming", False):
+            yield from self._stream_frames()
+            return
         crowns, material, walls = self.crowns, self.material, self.walls
         for p, c in self.source.pairs(indices, contacts):
             yield FrameState(p, c, crowns, material, walls)
+
+    def _stream_frames(self) -> Iterator[FrameState]:
+        """Frames of a source that cannot be read twice (a live LIGGGHTS).
+
+        The impact point must be known before the first frame is analysed (the crowns of every
+        frame depend on it): the frames up to the first impact frame (the free flight across the
+        initial gap, a few steps) are copied and held while the same rule as for dumps finds
+        it, then every frame is yielded once, in order.
+        """
+        source = self.source
+        stream = source.pairs()
+        held: list[tuple[ParticleFrame, ContactFrame | None]] = []
+        if "_impact" not in self.__dict__:
+            def tap(pairs):
+                for p, c in pairs:
+                    held.append((p.copy(), None if c is None else c.copy()))
+                    yield held[-1]
+                    if len(held) >= STREAM_HOLD_FRAMES:
+                        log.warning("no impact within %d steps: impact point from run.json",
+                                    STREAM_HOLD_FRAMES)
+                        return
+
+            self.__dict__["_impact"] = first_impact(tap(stream), self.params, self.dt, self.g)
+            if held:
+                self.__dict__.setdefault("_first", held[0])
+        crowns, material, walls = self.crowns, self.material, self.walls
+        for p, c in held:
+            yield FrameState(p, c, crowns, material, walls, source.is_snapshot(p.step))
+        for p, c in stream:
+            yield FrameState(p, c, crowns, material, walls, source.is_snapshot(p.step))

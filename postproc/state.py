@@ -42,12 +42,17 @@ class FrameState:
     crowns : Crowns
     material : Material
     walls : Walls
+    snapshot : bool
+        True when the frame's table rows are recorded (every frame read from dumps; in a live
+        run, every ``table_every`` steps and the last step). Frames between snapshots feed only
+        the per-step accumulations (events, spring source, KE peaks).
     """
 
     def __init__(self, particles: ParticleFrame, contacts: ContactFrame | None, crowns: Crowns,
-                 material: Material, walls: Walls) -> None:
+                 material: Material, walls: Walls, snapshot: bool = True) -> None:
         self.p = particles
         self.step = particles.step
+        self.snapshot = snapshot
         self.has_contacts = contacts is not None
         self._raw_contacts = contacts if contacts is not None else ContactFrame.empty(self.step)
         self.crowns = crowns
