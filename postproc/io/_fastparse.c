@@ -8,10 +8,15 @@
  * Returns the number of rows written and the number of NaN values produced. Raises
  * ValueError naming the row for a short row, an unparsable field, or more rows than out holds.
  *
- * Numbers: a decimal mantissa of at most 15 significant digits with |exponent| <= 22 is converted
- * exactly (Clinger's fast path: one correctly rounded multiplication or division by an exact
- * power of ten); anything else (longer mantissas, larger exponents, nan/inf) goes through the C
- * library's strtod, which is correctly rounded. Both give the correctly rounded double, which is
+ * Numbers: one parser, parse_number() (body parse_number_), converts every field. Its fast path
+ * reads a plain decimal ([+-]digits[.digits][e|E[+-]digits], digit runs of at most 16 and at
+ * most 19 mantissa digits in all; with 40 bytes left in the buffer the digit runs are loaded 8
+ * characters at a time (SWAR, little-endian GCC/Clang builds) without bounds checks, the last
+ * fields of the buffer one character at a time) and, when the mantissa is at most 2^53 and
+ * |exponent| <= 22, converts it exactly (Clinger's fast path: one correctly rounded
+ * multiplication or division by an exact power of ten). Anything else (longer mantissas, larger
+ * exponents, nan/inf, hex, malformed text) is handed whole to the C library's strtod, which is
+ * correctly rounded and decides what is valid. Both give the correctly rounded double, which is
  * also what pandas' and numpy's parsers give for the dumps' at most 10 significant digits
  * (tests/test_perf_paths.py compares the two paths bit for bit).
  *
@@ -30,114 +35,11 @@ static const double POW10[23] = {
     1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11,
     1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 
-static inline int is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
-
-/* Parse one field in [p, end) (no whitespace or newline inside). Returns 0 on success. */
-static int parse_field(const char *p, const char *end, double *out) {
-    const char *s = p;
-    int neg = 0;
-    if (s < end && (*s == '-' || *s == '+')) { neg = (*s == '-'); s++; }
-    uint64_t mant = 0;
-    int ndig = 0;      /* significant digits accumulated (leading zeros skipped) */
-    int exp10 = 0;     /* decimal exponent correction */
-    int any = 0;       /* at least one digit seen */
-    int overflow = 0;
-    while (s < end && (unsigned)(*s - '0') < 10u) {
-        any = 1;
-        if (mant == 0 && *s == '0') { s++; continue; }
-        if (ndig < 19) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; }
-        else { overflow = 1; exp10++; }
-        s++;
-    }
-    if (s < end && *s == '.') {
-        s++;
-        while (s < end && (unsigned)(*s - '0') < 10u) {
-            any = 1;
-            if (mant == 0 && *s == '0') { exp10--; s++; continue; }
-            if (ndig < 19) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; exp10--; }
-            else overflow = 1;
-            s++;
-        }
-    }
-    if (!any) goto slow;
-    if (s < end && (*s == 'e' || *s == 'E')) {
-        s++;
-        int eneg = 0, e = 0, edig = 0;
-        if (s < end && (*s == '-' || *s == '+')) { eneg = (*s == '-'); s++; }
-        while (s < end && (unsigned)(*s - '0') < 10u) {
-            if (e < 100000) e = e * 10 + (*s - '0');
-            edig++;
-            s++;
-        }
-        if (!edig) goto slow;
-        exp10 += eneg ? -e : e;
-    }
-    if (s != end) goto slow;
-    if (mant == 0) { *out = neg ? -0.0 : 0.0; return 0; }
-    if (!overflow && ndig <= 15 && exp10 >= -22 && exp10 <= 22) {
-        double v = (double)mant;  /* exact: mant < 10^15 < 2^53 */
-        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
-        *out = neg ? -v : v;
-        return 0;
-    }
-slow: {
-        char small[128];
-        size_t n = (size_t)(end - p);
-        if (n == 0) return -1;
-        char *tmp = n < sizeof small ? small : malloc(n + 1);  /* e.g. 1e300 written in full */
-        if (!tmp) return -1;
-        memcpy(tmp, p, n);
-        tmp[n] = '\0';
-        char *stop;
-        double v = strtod(tmp, &stop);
-        int ok = (stop == tmp + n);
-        if (tmp != small) free(tmp);
-        if (!ok) return -1;
-        *out = v;
-        return 0;
-    }
-}
-
 static inline int is_sep(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; }
-
-/* Fast inline parse of a plain decimal at s (sign, digits, '.', digits, exponent) that ends at a
- * separator or eol; returns the end pointer, or NULL if the field needs the general parser. */
-static inline const char *fast_number(const char *s, const char *eol, double *out) {
-    int neg = 0;
-    if (*s == '-') { neg = 1; s++; } else if (*s == '+') s++;
-    uint64_t mant = 0;
-    int ndig = 0, exp10 = 0, any = 0;
-    while (s < eol && *s == '0') { s++; any = 1; }
-    while (s < eol && (unsigned)(*s - '0') < 10u) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; s++; }
-    any |= ndig;
-    if (s < eol && *s == '.') {
-        s++;
-        if (mant == 0) while (s < eol && *s == '0') { exp10--; s++; any = 1; }
-        while (s < eol && (unsigned)(*s - '0') < 10u) { mant = mant * 10u + (uint64_t)(*s - '0'); ndig++; exp10--; s++; any = 1; }
-    }
-    if (!any || ndig > 15) return NULL;
-    if (s < eol && (*s == 'e' || *s == 'E')) {
-        s++;
-        int eneg = 0, e = 0, edig = 0;
-        if (s < eol && (*s == '-' || *s == '+')) { eneg = (*s == '-'); s++; }
-        while (s < eol && (unsigned)(*s - '0') < 10u && edig < 6) { e = e * 10 + (*s - '0'); edig++; s++; }
-        if (!edig) return NULL;
-        exp10 += eneg ? -e : e;
-    }
-    if (s < eol && !is_sep(*s) && *s != '\n') return NULL;
-    double v;
-    if (mant == 0) v = 0.0;
-    else if (exp10 >= -22 && exp10 <= 22) {
-        v = (double)mant;  /* exact: mant < 10^15 < 2^53 */
-        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
-    } else return NULL;
-    *out = neg ? -v : v;
-    return s;
-}
+static inline int is_digit(char c) { return (unsigned)(c - '0') < 10u; }
 
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && defined(__GNUC__)
 #define HAVE_SWAR 1
-/* SWAR (8 characters per 64-bit word) digit runs, little-endian only. */
 static const uint64_t POW10U[9] = {1u, 10u, 100u, 1000u, 10000u, 100000u, 1000000u, 10000000u, 100000000u};
 
 static inline uint64_t load8(const char *p) { uint64_t v; memcpy(&v, p, 8); return v; }
@@ -156,61 +58,110 @@ static inline uint64_t digits_value(uint64_t v, int k) {
     v = ((v & 0x00FF00FF00FF00FFULL) * 6553601) >> 16;
     return ((v & 0x0000FFFF0000FFFFULL) * 42949672960001ULL) >> 32;
 }
+#endif
 
-/* Append the digit run at *s (at most 16 digits) to mant; NULL-safe: returns -1 if the run is
- * longer than 16 digits or would exceed 19 significant digits in total. */
-static inline int digit_run(const char **s, uint64_t *mant, int *ndig) {
-    int total = 0;
-    for (int part = 0; part < 2; part++) {
-        uint64_t w = load8(*s);
-        int k = digit_count8(w);
-        if (k == 0) return total;
-        if (*ndig + k > 19) return -1;
-        *mant = *mant * POW10U[k] + digits_value(w, k);
-        *ndig += k;
-        *s += k;
-        total += k;
-        if (k < 8) return total;
+/* Append the digit run at *ps to *mant and return its length, or -1 when the run is longer than
+ * 16 digits or the mantissa would exceed 19 digits (the field is then left to strtod). Unbounded,
+ * it loads 8 characters at a time (reading at most 24 bytes from *ps); bounded, it reads one
+ * character at a time and not past end. */
+static inline __attribute__((always_inline)) int
+digit_run(const char **ps, const char *end, uint64_t *mant, int *ndig, const int bounded) {
+    const char *s = *ps;
+#ifdef HAVE_SWAR
+    if (!bounded) {
+        int total = 0;
+        for (int part = 0; part < 2; part++) {  /* unrolled: most runs end in the first word */
+            uint64_t w = load8(s);
+            int k = digit_count8(w);
+            if (k == 0) break;
+            if (*ndig + k > 19) return -1;
+            *mant = *mant * POW10U[k] + digits_value(w, k);
+            *ndig += k;
+            s += k;
+            total += k;
+            if (k < 8) break;
+            if (part == 1 && digit_count8(load8(s)) != 0) return -1;
+        }
+        *ps = s;
+        return total;
     }
-    return (digit_count8(load8(*s)) == 0) ? total : -1;
+#endif
+    while ((!bounded || s < end) && is_digit(*s)) {
+        if (*ndig >= 19 || s - *ps >= 16) return -1;
+        *mant = *mant * 10u + (uint64_t)(*s - '0');
+        ++*ndig;
+        s++;
+    }
+    int n = (int)(s - *ps);
+    *ps = s;
+    return n;
 }
 
-/* As fast_number, 8 digits at a time; needs 40 readable bytes from s. */
-static inline const char *swar_number(const char *s, double *out) {
+/* The number parser: converts the field starting at s (s < end, not a separator or newline),
+ * which runs to the next separator, newline or end. Returns the field's end, or NULL if the field
+ * is not a number; adds 1 to *nnan when the value is a NaN (only strtod produces those).
+ * parse_number() below picks the variant: with 40 bytes left (more than the fast path reads) the
+ * compiler drops the bounds checks (bounded = 0); the buffer's last fields keep them (bounded = 1). */
+static inline __attribute__((always_inline)) const char *
+parse_number_(const char *s, const char *end, double *out, Py_ssize_t *nnan, const int bounded) {
+#define ROOM (!bounded || s < end)
+    const char *p = s;
     int neg = (*s == '-');
     s += neg | (*s == '+');
     uint64_t mant = 0;
-    int ndig = 0, exp10 = 0;
-    int k = digit_run(&s, &mant, &ndig);
-    if (k < 0) return NULL;
-    int any = k;
-    if (*s == '.') {
+    int ndig = 0, exp10 = 0, any;
+    int k = digit_run(&s, end, &mant, &ndig, bounded);
+    if (k < 0) goto slow;
+    any = k;
+    if (ROOM && *s == '.') {
         s++;
-        k = digit_run(&s, &mant, &ndig);
-        if (k < 0) return NULL;
-        exp10 -= k;
-        any += k;
+        k = digit_run(&s, end, &mant, &ndig, bounded);
+        if (k < 0) goto slow;
+        exp10 = -k;
+        any |= k;
     }
-    if (!any) return NULL;
-    if ((*s | 0x20) == 'e') {
+    if (!any) goto slow;
+    if (ROOM && (*s | 0x20) == 'e') {
         s++;
         int eneg = 0, e = 0, edig = 0;
-        if (*s == '-' || *s == '+') { eneg = (*s == '-'); s++; }
-        while ((unsigned)(*s - '0') < 10u && edig < 6) { e = e * 10 + (*s - '0'); edig++; s++; }
-        if (!edig) return NULL;
+        if (ROOM && (*s == '-' || *s == '+')) { eneg = (*s == '-'); s++; }
+        while (ROOM && is_digit(*s) && edig < 6) { e = e * 10 + (*s - '0'); edig++; s++; }
+        if (!edig) goto slow;
         exp10 += eneg ? -e : e;
     }
-    if (!is_sep(*s) && *s != '\n') return NULL;
-    double v;
-    if (mant == 0) v = 0.0;
-    else if (mant <= (1ULL << 53) && exp10 >= -22 && exp10 <= 22) {
-        v = (double)mant;  /* exact */
-        v = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
-    } else return NULL;
-    *out = neg ? -v : v;
-    return s;
+    if (ROOM && !is_sep(*s) && *s != '\n') goto slow;
+#undef ROOM
+    if (mant == 0) { *out = neg ? -0.0 : 0.0; return s; }
+    if (__builtin_expect(mant <= (1ULL << 53) && exp10 >= -22 && exp10 <= 22, 1)) {
+        /* exact; the sign goes in first: round-to-nearest is symmetric, so (-m)/10^k == -(m/10^k) */
+        double v = (double)(neg ? -(int64_t)mant : (int64_t)mant);
+        *out = exp10 < 0 ? v / POW10[-exp10] : v * POW10[exp10];
+        return s;
+    }
+slow: __attribute__((cold));
+    {  /* the whole field, NUL-terminated, through strtod */
+        const char *f = p;
+        while (f < end && !is_sep(*f) && *f != '\n') f++;
+        char small[128];
+        size_t n = (size_t)(f - p);
+        char *tmp = n < sizeof small ? small : malloc(n + 1);  /* e.g. 1e300 written in full */
+        if (!tmp) return NULL;
+        memcpy(tmp, p, n);
+        tmp[n] = '\0';
+        char *stop;
+        double v = strtod(tmp, &stop);
+        int ok = (stop == tmp + n);
+        if (tmp != small) free(tmp);
+        if (!ok) return NULL;
+        *out = v;
+        *nnan += (v != v);
+        return f;
+    }
 }
-#endif
+
+static inline const char *parse_number(const char *s, const char *end, double *out, Py_ssize_t *nnan) {
+    return end - s >= 40 ? parse_number_(s, end, out, nnan, 0) : parse_number_(s, end, out, nnan, 1);
+}
 
 static PyObject *parse_into(PyObject *self, PyObject *args) {
     Py_buffer in, out;
@@ -239,17 +190,9 @@ static PyObject *parse_into(PyObject *self, PyObject *args) {
         for (; c < ncol; c++) {
             while (q < end && is_sep(*q)) q++;
             if (q == end || *q == '\n') break;
-#ifdef HAVE_SWAR
-            const char *e = (end - q >= 40) ? swar_number(q, r + c) : fast_number(q, end, r + c);
-#else
-            const char *e = fast_number(q, end, r + c);
-#endif
-            if (e == NULL) {  /* general path: the token up to the next separator */
-                const char *f = q;
-                while (q < end && !is_sep(*q) && *q != '\n') q++;
-                if (parse_field(f, q, r + c) != 0) { err = 2; break; }
-                if (r[c] != r[c]) nbad++;
-            } else q = e;
+            const char *e = parse_number(q, end, r + c, &nbad);
+            if (e == NULL) { err = 2; break; }
+            q = e;
         }
         if (err) break;
         if (c < ncol) { err = 1; break; }
