@@ -8,6 +8,7 @@ figures TABLES_DIR      the paper's figures from the tables
 checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
 collect --out CSV       one table of a sweep's summaries, swept keys as columns
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
+live -- -var OUT DIR ... run the impact deck in-process, analyse every step -> tables + run.json
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
 render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
 accuracy MANIFEST       accuracy-cost study -> accuracy.csv/.md, pareto.png (postproc/accuracy.py)
@@ -24,6 +25,7 @@ import postproc.analysis  # noqa: F401  (registers every analysis)
 from postproc import __version__
 from postproc.analysis.base import REGISTRY
 from postproc.io.runinfo import RunInfoError, write_run_json
+from postproc.live import LiveError
 from postproc.scene import SceneError
 
 log = logging.getLogger("postproc")
@@ -52,6 +54,18 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
                       args.allow_truncated, progress)
     for name, path in written.items():
         log.info("wrote %s: %s", name, path)
+    return 0
+
+
+def _cmd_live(args: argparse.Namespace) -> int:
+    from postproc.live import run_live
+
+    names = [a.strip() for a in args.analyses.split(",") if a.strip()]
+    deck_args = [a for a in args.deck_args if a != "--"]
+    extra = {"scene_name": args.scene_name} if args.scene_name else {}
+    run_live(args.deck, deck_args, Path(args.tables), names, args.table_every, args.crown_width_rm,
+             extra)
+    log.info("live run done: tables in %s", args.tables)
     return 0
 
 
@@ -186,6 +200,21 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"comma-separated analyses, among: {', '.join(REGISTRY)} (default: all)")
     ana.set_defaults(func=_cmd_analyse)
 
+    liv = sub.add_parser("live", help="run the impact deck in-process and analyse every step "
+                                       "(no per-step files): run folder, run.json and tables")
+    liv.add_argument("--tables", required=True, help="tables folder")
+    liv.add_argument("--deck", default="decks/impact.lig", help="impact deck (decks/impact.lig)")
+    liv.add_argument("--analyses", default=",".join(REGISTRY),
+                     help=f"comma-separated analyses, among: {', '.join(REGISTRY)} (default: all)")
+    liv.add_argument("--table-every", type=int, required=True,
+                     help="steps between table rows (events, spring source and KE peaks are "
+                          "accumulated at every step)")
+    liv.add_argument("--crown-width-rm", type=float, default=None, help="crown width in Rm (6)")
+    liv.add_argument("--scene-name", help="scene name to record in run.json")
+    liv.add_argument("deck_args", nargs=argparse.REMAINDER,
+                     help="-- -var OUT FOLDER -var NAME VALUE ... (the deck's variables)")
+    liv.set_defaults(func=_cmd_live)
+
     fig = sub.add_parser("figures", help="the paper's figures from a tables folder")
     fig.add_argument("tables_dir", help="folder written by `postproc analyse`")
     fig.add_argument("--out", required=True, help="figures folder")
@@ -251,7 +280,7 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(levelname)s %(name)s: %(message)s")
     try:
         return args.func(args)
-    except (RunInfoError, SceneError, FileNotFoundError, ValueError, KeyError) as exc:
+    except (RunInfoError, SceneError, LiveError, FileNotFoundError, ValueError, KeyError) as exc:
         # errors are for people: one line, no traceback
         print(f"postproc {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -28,10 +28,8 @@ own atoms and contacts.
 from __future__ import annotations
 
 import ctypes
-import json
 import logging
 import multiprocessing
-import os
 import pickle
 import re
 import time
@@ -41,7 +39,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from postproc.frames import ContactFrame, ParticleFrame
-from postproc.io.atomic import atomic_write, atomic_write_bytes
+from postproc.io.atomic import atomic_write_bytes
 from postproc.layout import DECK_LOG, RunFolder
 
 log = logging.getLogger(__name__)
@@ -331,7 +329,9 @@ class LiveSource:
         lmp = self.lmp
         lmp.command(f"log {self.out / DECK_LOG} append")
         lmp.command(f"variable end_reason string {self.end_reason}")
-        lmp.command("include decks/setup/finish.lig")
+        # `include` through lammps_command only pushes the file on the input stack (the file
+        # loop reads it); lammps_file runs it
+        lmp.file("decks/setup/finish.lig")
 
 
 # ---------------------------------------------------------------------------- the live driver
@@ -393,28 +393,31 @@ def _live_child(deck: str, deck_vars: dict[str, str], tables_dir: str, analyses:
     holder: dict[str, Any] = {}
 
     def on_processed(step: int) -> None:
-        if ckpt and step > 0 and step % ckpt == 0 and "objs" in holder:
-            state = {"analyses": holder["objs"], "run": holder["run"].stream_state(), "step": step}
-            atomic_write_bytes(_state_path(out, step), pickle.dumps(state, pickle.HIGHEST_PROTOCOL))
-            for old, p in saved_states(out).items():
-                if old < step:
-                    p.unlink(missing_ok=True)
+        runner = holder.get("runner")
+        if not (ckpt and step > 0 and step % ckpt == 0 and runner is not None
+                and runner.last_step == step):
+            return
+        state = {"analyses": runner.analyses, "run": holder["run"].stream_state(), "step": step,
+                 "snapshot_steps": runner.snapshot_steps()}
+        atomic_write_bytes(_state_path(out, step), pickle.dumps(state, pickle.HIGHEST_PROTOCOL))
+        for old, path in saved_states(out).items():
+            if old < step:
+                path.unlink(missing_ok=True)
 
     source = LiveSource(lmp, params, chunk, table_every, out, on_processed, skip_first=resume)
     run = Run(RunFolder(out), info, source, crown_width_rm)
     if resumed_state is not None:
         run.restore_stream_state(resumed_state["run"])
-        objs = resumed_state["analyses"]
+        runner = Runner(resumed_state["analyses"], steps=resumed_state["snapshot_steps"])
     else:
-        objs = build(analyses)
-    holder.update(objs=objs, run=run)
-    runner = Runner(objs).run(run.frames(), run, resume=resumed_state is not None)
+        runner = Runner(build(analyses))
+    holder.update(runner=runner, run=run)
+    runner.run(run.frames(), run, resume=resumed_state is not None)
     source.finish()
     lmp.close()
     wall = time.perf_counter() - t_start
-    steps = np.concatenate([resumed_state["run"]["snapshot_steps"], runner.steps]) \
-        if resumed_state is not None else runner.steps
-    write_tables(run, steps, objs, Path(tables_dir), extra={"mode": "live", **extra})
+    write_tables(run, runner.steps, runner.analyses, Path(tables_dir),
+                 extra={"mode": "live", "table_every": table_every, **extra})
     write_run_json(out, extra={**extra, "mode": "live", "live_wall_time_s": wall,
                                "live_step_seconds": source.step_seconds,
                                "table_every": table_every, "end_reason": source.end_reason})

@@ -88,26 +88,35 @@ def analyse(run_dir: Path, out_dir: Path, analyses: Sequence[str] = DEFAULT_ANAL
     objs = build(analyses)
     out_dir = Path(out_dir)
     run = Run.open(Path(run_dir), crown_width_rm, allow_truncated)
-    meta: dict[str, Any] = {"run_dir": str(Path(run_dir).resolve()),
+    meta: dict[str, Any] = {"run_dir": str(Path(run_dir).resolve()), "mode": "files",
                             "crown_width_rm": run.crown_width_rm, "analyses": list(analyses)}
     if not run.has_frames:
         return _projectile_only(run, out_dir, meta)
     wrap = None if progress is None else (lambda it: progress(it, run.n_frames))
     runner = Runner(objs, progress=wrap).run(run.frames(), run)
-    made = assemble(run, runner.steps, objs)
+    return write_tables(run, runner.steps, objs, out_dir, meta)
+
+
+def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Path,
+                 extra: dict[str, Any] | None = None) -> dict[str, Path]:
+    """Assemble the concluded analyses' tables, refuse an unstable run, write the tables and
+    ``summary.json`` (last). ``steps``: the snapshot steps, one per recorded row."""
+    meta: dict[str, Any] = {"crown_width_rm": run.crown_width_rm,
+                            "analyses": [a.name for a in analyses], **(extra or {})}
+    made = assemble(run, steps, analyses)
     meta.update({"impact_x": run.impact.x, "impact_y": run.impact.y,
                  "impact_step": run.impact_step, "impact_source": run.impact.source,
                  "crown_width": run.crowns.width, "n_crowns": run.crowns.n})
     if "sample" in made:
-        check_sample_table(made["sample"], run_dir)  # an unstable run is refused: no table written
+        check_sample_table(made["sample"], run.folder.root)  # unstable: no table is written
     written: dict[str, Path] = {}
     for name, df in made.items():
-        written[name] = table_path(out_dir, name) if name in tables.tables() else out_dir / f"{name}.parquet"
+        written[name] = Path(out_dir) / f"{name}.parquet"
         tables.write_parquet(df, written[name], name, meta)
     summary = summarise(made.get("crowns"), made.get("sample"), made.get("projectile"),
-                        run.params, run.impact, run.impact_step)
+                        run.params, run.impact, run.impact_step, made.get("peaks"))
     summary["run"] = meta
-    written["summary"] = out_dir / SUMMARY
+    written["summary"] = Path(out_dir) / SUMMARY
     tables.write_json(summary, written["summary"])
     return written
 

@@ -297,6 +297,16 @@ class Run:
         p0, c0 = self._first
         return FrameState(p0, c0, self.crowns, self.material, self.walls)
 
+    def stream_state(self) -> dict[str, Any]:
+        """What a resumed live run must reuse: impact point, first frame, crowns."""
+        return {"impact": self._impact, "first": self._first, "crowns": self.crowns}
+
+    def restore_stream_state(self, state: dict[str, Any]) -> None:
+        """Reuse the impact point, first frame and crowns of the run before its checkpoint."""
+        self.__dict__["_impact"] = state["impact"]
+        self.__dict__["_first"] = state["first"]
+        self.__dict__["crowns"] = state["crowns"]
+
     def frames(self, indices: Sequence[int] | np.ndarray | None = None,
                contacts: bool = True) -> Iterator[FrameState]:
         """The one iterator over the run's frames.

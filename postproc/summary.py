@@ -2,7 +2,8 @@
 
 * ``crowns[k]``: ``h`` (inner distance, m), ``ke_peak_time`` (s) and ``ke_peak`` (J): time and
   value of the largest crown kinetic energy within the propagation window, the first
-  :data:`PEAK_WINDOW` seconds (the paper's Fig. 2b peaks; later maxima come from the
+  :data:`PEAK_WINDOW` seconds (from the ``peaks`` table of the ke_peaks analysis, which sees
+  every frame fed, when it ran; else from the crowns table's rows) (the paper's Fig. 2b peaks; later maxima come from the
   projectile falling back or the sample rearranging during the balance recovery); ``openings_stop_time`` (s): the earliest dump time
   after which the crown's cumulative openings grow by less than 1 % of their final value
   (None without openings).
@@ -71,30 +72,37 @@ def front_fit(mid: np.ndarray, t_peak: np.ndarray) -> dict[str, Any]:
             "slope": float(slope)}
 
 
-def _crowns_summary(cdf: pd.DataFrame) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+def _crowns_summary(cdf: pd.DataFrame, peaks: pd.DataFrame | None = None
+                    ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     out = []
-    mids, peaks, used = [], [], []
+    mids, peaks_t, used = [], [], []
+    by_crown = peaks.set_index("crown") if peaks is not None else None
     for k, g in cdf.groupby("crown", sort=True):
         g = g.sort_values("step")
         row: dict[str, Any] = {"crown": int(k), "h": float(g["r_inner"].iloc[0])}
-        if "ek" in g:
+        if by_crown is not None and k in by_crown.index:
+            # the peaks analysis followed every frame fed (every step in a live run)
+            row["ke_peak_time"] = float(by_crown.loc[k, "ke_peak_time"])
+            row["ke_peak"] = float(by_crown.loc[k, "ke_peak"])
+        elif "ek" in g:
             early = g["time"].to_numpy() <= PEAK_WINDOW
             i = int(np.argmax(np.where(early, g["ek"].to_numpy(), -np.inf)))
             row["ke_peak_time"] = float(g["time"].iloc[i])
             row["ke_peak"] = float(g["ek"].iloc[i])
+        if "ke_peak" in row:
             has_grains = "n_particles" not in g or g["n_particles"].max() > 0
             if has_grains and row["ke_peak"] > 0:
                 mids.append(0.5 * (g["r_inner"].iloc[0] + g["r_outer"].iloc[0]))
-                peaks.append(row["ke_peak_time"])
+                peaks_t.append(row["ke_peak_time"])
                 used.append(int(k))
         if "openings_cum" in g:
             row["openings_final"] = int(g["openings_cum"].iloc[-1])
             row["openings_stop_time"] = openings_stop_time(g["time"].to_numpy(),
                                                            g["openings_cum"].to_numpy(float))
         out.append(row)
-    front = front_fit(np.asarray(mids), np.asarray(peaks))
+    front = front_fit(np.asarray(mids), np.asarray(peaks_t))
     front["crowns_used"] = used
-    front["t_crossed"] = float(max(peaks)) if peaks else None
+    front["t_crossed"] = float(max(peaks_t)) if peaks_t else None
     return out, front
 
 
@@ -146,13 +154,14 @@ def _energy_summary(sdf: pd.DataFrame, params: Mapping[str, Any]) -> dict[str, A
 
 
 def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFrame | None,
-              params: Mapping[str, Any], impact: ImpactPoint, impact_step: int | None
-              ) -> dict[str, Any]:
-    """Summary dictionary (see module docstring); any table may be None."""
+              params: Mapping[str, Any], impact: ImpactPoint, impact_step: int | None,
+              peaks: pd.DataFrame | None = None) -> dict[str, Any]:
+    """Summary dictionary (see module docstring); any table may be None. ``peaks`` (the
+    ke_peaks analysis's table) gives the KE-peak times when present."""
     out: dict[str, Any] = {"impact": {"x": impact.x, "y": impact.y, "step": impact_step,
                                       "source": impact.source}}
     if cdf is not None:
-        out["crowns"], out["front"] = _crowns_summary(cdf)
+        out["crowns"], out["front"] = _crowns_summary(cdf, peaks)
     if pdf is not None and len(pdf):
         out["projectile"] = _projectile_summary(pdf, impact, impact_step)
     if sdf is not None and "e_total" in sdf:

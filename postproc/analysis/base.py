@@ -29,6 +29,7 @@ state object is given to every analysis.
 
 from __future__ import annotations
 
+import itertools
 import logging
 from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterable, Mapping
 
@@ -63,6 +64,10 @@ INDEX_COLUMNS: dict[str, tuple[Column, ...]] = {
     "projectile": (
         Column("step", "step", "-", "int64", "time step"),
         Column("time", "time", "s", "float64", "step * dt"),
+    ),
+    "peaks": (
+        Column("crown", "crown", "-", "int64", "crown index k (h = k w)"),
+        Column("r_inner", "r_inner", "m", "float64", "inner distance h = k w from the impact point"),
     ),
 }
 #: Products a scene may ask for that are not table analyses (made by their own commands),
@@ -193,6 +198,12 @@ class AnalysisBase:
         self._sample_rows = _Rows(scalar=True)
         self.context: "Run | None" = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # saved with a live checkpoint; the run is attached again at the resume
+        state = dict(self.__dict__)
+        state["context"] = None
+        return state
+
     @property
     def results(self) -> Results:
         """Concluded results; raises :class:`ResultsNotReady` before :meth:`conclude`."""
@@ -306,26 +317,56 @@ class Runner:
     analyses : iterable of AnalysisBase
     progress : callable, optional
         Wraps the frame iterator (e.g. ``tqdm``); library code passes none.
+    steps : sequence of int, optional
+        Snapshot steps already recorded (a resumed live run).
+
+    Attributes
+    ----------
+    steps : numpy.ndarray
+        After :meth:`run`: the steps of the snapshot frames, whose table rows were recorded.
+    last_step : int or None
+        Step of the last frame every analysis has processed.
     """
 
     def __init__(self, analyses: Iterable[AnalysisBase],
-                 progress: Callable[[Iterable], Iterable] | None = None) -> None:
+                 progress: Callable[[Iterable], Iterable] | None = None,
+                 steps: Iterable[int] = ()) -> None:
         self.analyses = list(analyses)
         self.progress = progress
+        self._steps: list[int] = [int(k) for k in steps]
         self.steps: np.ndarray | None = None
+        self.last_step: int | None = None
 
-    def run(self, states: Iterable[FrameState], context: "Run") -> "Runner":
-        """Feed every state to every analysis, then conclude them all."""
+    def snapshot_steps(self) -> np.ndarray:
+        """Snapshot steps so far, int64."""
+        return np.asarray(self._steps, dtype=np.int64)
+
+    def run(self, states: Iterable[FrameState], context: "Run", resume: bool = False) -> "Runner":
+        """Feed every state to every analysis, then conclude them all.
+
+        ``resume``: the analyses carry the state of an interrupted pass (a live checkpoint);
+        they are attached to ``context`` without being prepared again.
+        """
+        iterator = iter(self.progress(states) if self.progress is not None else states)
+        # the first frame is read before the analyses are prepared: a live source finds the
+        # impact point (and so the crowns and the release frame) on its first frames
+        first = next(iterator, None)
         for analysis in self.analyses:
-            analysis.prepare(context)
-        steps: list[int] = []
-        iterator = self.progress(states) if self.progress is not None else states
-        for state in iterator:
-            steps.append(state.step)
+            if resume:
+                analysis.context = context
+            else:
+                analysis.prepare(context)
+        n = 0
+        for state in itertools.chain([] if first is None else [first], iterator):
+            if state.snapshot:
+                self._steps.append(state.step)
             for analysis in self.analyses:
                 analysis.single_frame(state)
+            self.last_step = state.step
+            n += 1
         for analysis in self.analyses:
             analysis.conclude()
-        self.steps = np.asarray(steps, dtype=np.int64)
-        log.info("analysed %d frames with %s", len(steps), ", ".join(a.name for a in self.analyses))
+        self.steps = self.snapshot_steps()
+        log.info("analysed %d frames (%d snapshots) with %s", n, self.steps.size,
+                 ", ".join(a.name for a in self.analyses))
         return self

@@ -42,6 +42,8 @@ class Coordination(AnalysisBase):
     columns = {"crowns": _cols, "sample": _cols}
 
     def _single_frame(self, s: FrameState):
+        if not s.snapshot:
+            return
         n = s.crowns.n
         pc = s.particle_crown
         c = s.n_contacts_per_particle

@@ -88,6 +88,8 @@ class Ejecta(AnalysisBase):
         self._g = context.g
 
     def _single_frame(self, s: FrameState) -> None:
+        if not s.snapshot:
+            return
         p, grain = s.p, s.is_grain
         touching = s.touches_anything
         mask = ejected(p.x[grain], p.y[grain], p.radius[grain], ~touching[grain], touching[grain])

@@ -181,6 +181,9 @@ class Energies(AnalysisBase):
             log.warning("no step-0 frame: energy input taken at step %d", rel.step)
 
     def _single_frame(self, s: FrameState):
+        spring = self._spring(s)  # every frame fed: S is a quadrature between frames
+        if not s.snapshot:
+            return
         self._steps.append(s.step)
         n = s.crowns.n
         tr, rot = s.ek_parts
@@ -227,7 +230,7 @@ class Energies(AnalysisBase):
         sample["e_total"] = sample["ek_material"] + sample["ek_projectile"] + es + ep
         sample["e_input"] = self._e_input
         sample["e_projectile_release"] = self._e_proj_release
-        sample["e_spring_source"] = self._spring(s)
+        sample["e_spring_source"] = spring
         sample["w_friction"] = self._e_input + sample["e_spring_source"] - sample["e_total"]
         self.record(crowns, sample)
 

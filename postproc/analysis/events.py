@@ -7,7 +7,9 @@ and k:
 * creation: absent at k-1, present at k; counted in its crown at k;
 * weak_to_strong / strong_to_weak: present at both, strong/weak class changed; crown at k.
 
-Counts are cumulative (``*_cum``), zero up to the frame before the first impact frame (the
+Events are counted between consecutive frames fed (every dump frame; in a live run, every
+time step), and recorded at the snapshot frames. Counts are cumulative (``*_cum``), zero up
+to the frame before the first impact frame (the
 first frame with a projectile contact or a projectile velocity change, see
 :mod:`postproc.geometry`): the transition *into* the first impact frame is the
 first one counted, since the impact happens inside it; transitions before it (the deposit at
@@ -112,6 +114,7 @@ class Events(AnalysisBase):
                 self._cum[k] = self._cum[k] + ev[k]
                 self._tot[k] += ev[k + "_total"]
         self._prev = (keys, strong, crown)
-        crowns = {f"{k}_cum": self._cum[k].copy() for k in EVENT_NAMES}
-        sample = {f"{k}_cum": self._tot[k] for k in EVENT_NAMES}
-        self.record(crowns, sample)
+        if s.snapshot:
+            crowns = {f"{k}_cum": self._cum[k].copy() for k in EVENT_NAMES}
+            sample = {f"{k}_cum": self._tot[k] for k in EVENT_NAMES}
+            self.record(crowns, sample)

@@ -40,6 +40,8 @@ class Networks(AnalysisBase):
     }
 
     def _single_frame(self, s: FrameState):
+        if not s.snapshot:
+            return
         n = s.crowns.n
         gg = s.is_grain_grain
         strong = s.is_strong

@@ -46,6 +46,8 @@ class Projectile(AnalysisBase):
         self._rows: list[tuple] = []
 
     def _single_frame(self, s: FrameState):
+        if not s.snapshot:
+            return
         p = s.p
         rows = np.flatnonzero(p.is_projectile)
         if rows.size != 1:
