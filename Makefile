@@ -21,12 +21,12 @@ test: setup
 lint: setup
 	$(SNAKEMAKE) --lint
 
-# performance figures -> docs/benchmarks.md (see postproc/bench.py)
+# performance figures -> docs/benchmarks.md (see benchmarks/__main__.py); BENCH_ARGS for more options
 bench: setup
-	$(PYTHON) -m postproc.bench
+	$(PYTHON) benchmarks $(BENCH_ARGS)
 
 bench-quick: setup
-	$(PYTHON) -m postproc.bench --quick
+	$(PYTHON) benchmarks --quick $(BENCH_ARGS)
 
 # accuracy against cost -> results/accuracy/, docs/accuracy.md (about an hour)
 accuracy: setup

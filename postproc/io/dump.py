@@ -18,7 +18,7 @@ time from its byte range. Two interchangeable parsers give bit-identical float64
 * ``"fast"``: the compiled :mod:`postproc.io._fastparse` (C, built by ``pip install -e .``),
   one pass over the bytes (8 digits per step), no per-frame Python objects besides the output
   array; 3-3.6x the throughput of the pandas path on the paper dumps, 5-7 M rows/s
-  (docs/benchmarks.md, ``python -m postproc.bench``);
+  (docs/benchmarks.md, ``python benchmarks``);
 * ``"pandas"``: ``pandas.read_csv`` (C engine) per frame, the fallback when the extension is not
   built, also selectable with the environment variable ``POSTPROC_PARSER=pandas``.
 
