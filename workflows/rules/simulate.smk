@@ -37,7 +37,7 @@ rule impact:
         # postproc checkpoint resumes a killed run from its latest complete checkpoint
         # (or clears the folder for a fresh start) and prints the matching -var arguments
         "{params.liggghts} -in decks/impact.lig -var OUT {params.out}"
-        " $(postproc checkpoint {params.out} --fallback {input.restart} --key '{params.vars}'"
+        " $(postproc checkpoint {params.out} --fallback {input.restart} --key='{params.vars}'"
         " --decks {input.decks})"
         " {params.vars} > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
