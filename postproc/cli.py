@@ -10,7 +10,6 @@ collect --out CSV       one table of a sweep's summaries, swept keys as columns
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
 render RUN_DIR          off-screen PNG snapshots (and an optional GIF) of particles and force chains
-accuracy MANIFEST       accuracy-cost study -> accuracy.csv/.md, pareto.png (postproc/accuracy.py)
 """
 
 from __future__ import annotations
@@ -137,15 +136,6 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_accuracy(args: argparse.Namespace) -> int:
-    from postproc.accuracy import write_report
-
-    written = write_report(Path(args.manifest), Path(args.out), Path(args.docs) if args.docs else None)
-    for path in written.values():
-        log.info("wrote %s", path)
-    return 0
-
-
 def _add_run_reading_args(parser: argparse.ArgumentParser, out_help: str) -> None:
     """Arguments shared by the commands that stream a run folder's dumps (analyse, vtk)."""
     parser.add_argument("run_dir", help="run folder with run.json and the dumps")
@@ -235,11 +225,6 @@ def build_parser() -> argparse.ArgumentParser:
                      help="crown width in Rm (default: the run's scene key crowns.width_rm, else 6)")
     ren.set_defaults(func=_cmd_render)
 
-    acc = sub.add_parser("accuracy", help="accuracy-cost study: errors vs reference and costs of each variant")
-    acc.add_argument("manifest", help="manifest.json written by workflows/rules/accuracy.smk")
-    acc.add_argument("--out", required=True, help="folder of accuracy.csv, accuracy.md, pareto.png")
-    acc.add_argument("--docs", help="also write DOCS/accuracy.md and DOCS/accuracy_pareto.png")
-    acc.set_defaults(func=_cmd_accuracy)
     return parser
 
 

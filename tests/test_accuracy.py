@@ -12,8 +12,10 @@ import pandas as pd
 import pytest
 
 from conftest import REPO
-from postproc import accuracy as acc
 from postproc.scene import SceneError, read_yaml
+
+sys.path.insert(0, str(REPO / "workflows" / "scripts"))  # the study's scripts
+import accuracy_report as acc  # noqa: E402
 
 TINY = REPO / "workflows" / "config" / "accuracy-tiny.yaml"
 

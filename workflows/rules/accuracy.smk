@@ -1,11 +1,14 @@
 # accuracy.smk -- the accuracy-cost study (issue 6): variants of one impact against a reference,
 # one family at a time; errors and costs in <out>/accuracy.{csv,md} and pareto.png.
 #   .venv/bin/snakemake --cores 2 accuracy --configfile workflows/config/accuracy.yaml
-# The planning (variants, references, deck variables) is postproc/accuracy.py (tested).
+# The planning (variants, references, deck variables) is workflows/scripts/accuracy_plan.py,
+# the report workflows/scripts/accuracy_report.py (both tested by tests/test_accuracy.py).
 # Timed jobs (impact, analyse) take both cores, so they run one at a time and their
 # benchmark files are not skewed by a second job of this study (the machine may still be shared).
 
-from postproc.accuracy import report_outputs, workflow_study
+sys.path.insert(0, str(Path(workflow.basedir) / "workflows" / "scripts"))
+
+from accuracy_plan import report_outputs, workflow_study
 
 ACC = workflow_study(config)  # None without an accuracy section; a bad one stops here
 ACC_OUT = ACC.out if ACC else "results/accuracy"
@@ -86,7 +89,7 @@ rule accuracy_manifest:
         # the manifest is rewritten when the study changes
         text=lambda wc: json.dumps(ACC.manifest(), indent=1, sort_keys=True),
     run:
-        from postproc.io.runinfo import atomic_write_text
+        from postproc.io.atomic import atomic_write_text
 
         atomic_write_text(Path(output[0]), f"{params.text}\n")
 
@@ -103,7 +106,8 @@ rule accuracy_report:
         out=output_dir,
         docs="--docs docs" if ACC and ACC.docs else "",
     shell:
-        "postproc accuracy {input.manifest} --out {params.out} {params.docs} > {log} 2>&1"
+        "python workflows/scripts/accuracy_report.py {input.manifest} --out {params.out} {params.docs}"
+        " > {log} 2>&1"
 
 
 rule accuracy:
