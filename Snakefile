@@ -5,7 +5,11 @@
 # Data flow: scene -> deposit.lig -> impact.lig -> postproc analyse -> tables -> figures;
 #            impact dumps -> postproc vtk / render -> ParaView time series and pictures.
 
+
 configfile: "workflows/config/default.yaml"
+
+
+report: "workflows/report/workflow.rst"
 
 
 include: "workflows/rules/common.smk"
@@ -16,6 +20,6 @@ include: "workflows/rules/vtk.smk"
 
 
 rule all:
+    default_target: True
     input:
         final_targets(),
-    default_target: True

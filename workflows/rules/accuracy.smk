@@ -16,9 +16,13 @@ ACC_KEYS = "|".join(map(re.escape, ACC.run_keys)) if ACC else "$^"
 ACC_DEPS = "|".join(map(re.escape, ACC.deposit_keys)) if ACC else "$^"
 
 
+# the report's files; its figure also goes into the Snakemake report (--report)
+ACC_REPORT = [in_report(path, "../report/pareto.rst", "Accuracy") for path in report_outputs(ACC)]
+
+
 rule accuracy_deposit:
     input:
-        decks=DECK_FILES,
+        decks=DEPOSIT_DECKS,
     output:
         restart=f"{ACC_OUT}/deposits/{{accdep}}/deposit.restart",
         run=f"{ACC_OUT}/deposits/{{accdep}}/run.json",
@@ -28,10 +32,12 @@ rule accuracy_deposit:
         f"{ACC_OUT}/deposits/{{accdep}}/benchmark.tsv"
     wildcard_constraints:
         accdep=ACC_DEPS,
+    conda:
+        "../envs/simulate.yaml"
+    threads: 2
     params:
         out=output_dir,
         vars=lambda wc: var_args(ACC.deposit_vars(wc.accdep)),
-    threads: 2
     shell:
         "stdbuf -o0 -e0 liggghts -echo none -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name accuracy/{wildcards.accdep} >> {log} 2>&1"
@@ -40,7 +46,7 @@ rule accuracy_deposit:
 rule accuracy_impact:
     input:
         restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.manifest()['deposits'][wc.acckey]}/deposit.restart",
-        decks=DECK_FILES,
+        decks=IMPACT_DECKS,
     output:
         run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
     log:
@@ -49,10 +55,12 @@ rule accuracy_impact:
         repeat(f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv", ACC.timing_repeats if ACC else 1)
     wildcard_constraints:
         acckey=ACC_KEYS,
+    conda:
+        "../envs/simulate.yaml"
+    threads: 2
     params:
         out=output_dir,
         vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
-    threads: 2
     shell:
         "rm -f {params.out}/*.dump {params.out}/projectile.txt;"
         " stdbuf -o0 -e0 liggghts -echo none -in decks/impact.lig -var OUT {params.out}"
@@ -62,7 +70,7 @@ rule accuracy_impact:
 
 rule accuracy_analyse:
     input:
-        run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
+        run=rules.accuracy_impact.output.run,
     output:
         summary=f"{ACC_OUT}/runs/{{acckey}}/tables/summary.json",
     log:
@@ -71,18 +79,20 @@ rule accuracy_analyse:
         repeat(f"{ACC_OUT}/runs/{{acckey}}/benchmark_analyse.tsv", ACC.timing_repeats if ACC else 1)
     wildcard_constraints:
         acckey=ACC_KEYS,
+    conda:
+        "../envs/postproc.yaml"
+    threads: 2
     params:
         run_dir=input_dir,
         out=output_dir,
         analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
-    threads: 2
     shell:
         "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses} -q > {log} 2>&1"
 
 
 rule accuracy_manifest:
     output:
-        f"{ACC_OUT}/manifest.json",
+        manifest=f"{ACC_OUT}/manifest.json",
     log:
         f"{ACC_OUT}/manifest.log",
     params:
@@ -96,12 +106,14 @@ rule accuracy_manifest:
 
 rule accuracy_report:
     input:
-        manifest=f"{ACC_OUT}/manifest.json",
+        manifest=rules.accuracy_manifest.output.manifest,
         summaries=lambda wc: [f"{ACC_OUT}/runs/{k}/tables/summary.json" for k in ACC.run_keys],
     output:
-        report_outputs(ACC),
+        ACC_REPORT,
     log:
         f"{ACC_OUT}/report.log",
+    conda:
+        "../envs/report.yaml"
     params:
         out=output_dir,
         docs="--docs docs" if ACC and ACC.docs else "",
@@ -112,10 +124,12 @@ rule accuracy_report:
 
 rule accuracy:
     input:
-        report_outputs(ACC),
+        rules.accuracy_report.output,
     log:
         f"{ACC_OUT}/accuracy.log",
     run:
         if ACC is None:
-            raise ValueError("the accuracy target needs an accuracy config: "
-                             "--configfile workflows/config/accuracy.yaml")
+            raise ValueError(
+                "the accuracy target needs an accuracy config: "
+                "--configfile workflows/config/accuracy.yaml"
+            )

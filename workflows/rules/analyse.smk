@@ -3,12 +3,14 @@
 
 rule analyse:
     input:
-        run="results/{run}/impact/run.json",
+        run=rules.impact.output.run,
     output:
         # summary.json is written last: the tables of the scene's analyses are beside it
         summary="results/{run}/tables/summary.json",
     log:
         "results/{run}/tables/analyse.log",
+    conda:
+        "../envs/postproc.yaml"
     params:
         run_dir=input_dir,
         out=output_dir,
@@ -21,11 +23,19 @@ rule analyse:
 
 rule figures:
     input:
-        summary="results/{run}/tables/summary.json",
+        summary=rules.analyse.output.summary,
     output:
-        directory("results/{run}/figures"),
+        report(
+            directory("results/{run}/figures"),
+            patterns=["{name}.png"],
+            caption="../report/figures.rst",
+            category="Figures",
+            subcategory="{run}",
+        ),
     log:
         "results/{run}/figures.log",
+    conda:
+        "../envs/postproc.yaml"
     params:
         tables=input_dir,
     shell:
@@ -39,6 +49,8 @@ rule sweep_table:
         "results/{scene}/sweep/summary.csv",
     log:
         "results/{scene}/sweep/collect.log",
+    conda:
+        "../envs/postproc.yaml"
     params:
         runs=sweep_items,
     shell:

@@ -11,8 +11,18 @@ sys.path.insert(0, workflow.basedir)
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
 from postproc.liggghts import prefix_shell
-from postproc.scene import (SceneError, deposit_key, deposit_vars, expand_runs, impact_vars, list_scenes,
-                            load_scene, table_analyses, var_args, wants_figures)
+from postproc.scene import (
+    SceneError,
+    deposit_key,
+    deposit_vars,
+    expand_runs,
+    impact_vars,
+    list_scenes,
+    load_scene,
+    table_analyses,
+    var_args,
+    wants_figures,
+)
 
 SCENE_DIR = Path(workflow.basedir) / "workflows" / "scenes"
 
@@ -32,8 +42,10 @@ def _deposit_owners():
 def _load_runs(cfg):
     """Runs by id and deposits by id; a bad config or scene stops here with one line."""
     try:
-        runs = {run.run_id: run
-                for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)", SCENE_DIR)}
+        runs = {
+            run.run_id: run
+            for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)", SCENE_DIR)
+        }
     except SceneError as exc:
         sys.stderr.write(f"Error in the workflow input: {exc}\n")
         sys.exit(1)
@@ -67,7 +79,40 @@ def liggghts_command(wildcards, threads):
     return prefix_shell(int(threads))
 
 
-DECK_FILES = sorted(str(p) for p in Path("decks").rglob("*.lig"))  # a deck edit re-runs the phases
+_INCLUDE = re.compile(r"^\s*include\s+(\S+)", re.MULTILINE)
+_SWITCH = re.compile(r"variable\s+(fx_\w+)\s+string\s+([\w/]+)")
+_SWITCHED = re.compile(r"decks/\$\{(fx_\w+)\}\.lig")
+
+
+def deck_inputs(deck):
+    """The deck and every file it may include, recursively: each ``include`` line, and for an
+    ``include decks/${fx_NAME}.lig`` every value the deck may give the switch ``fx_NAME``
+    (``variable fx_NAME string VALUE``). Editing one phase's deck re-runs that phase only."""
+    found, todo = set(), [deck]
+    while todo:
+        path = todo.pop()
+        if path in found:
+            continue
+        found.add(path)
+        text = Path(path).read_text()
+        values = {}
+        for name, value in _SWITCH.findall(text):
+            values.setdefault(name, set()).add(f"decks/{value}.lig")
+        for target in _INCLUDE.findall(text):
+            switched = _SWITCHED.fullmatch(target)
+            if switched and not values.get(switched.group(1)):
+                raise ValueError(f"{path}: include {target}: no value of {switched.group(1)} in the deck")
+            todo += sorted(values[switched.group(1)]) if switched else [target]
+    return sorted(found)
+
+
+DEPOSIT_DECKS = deck_inputs("decks/deposit.lig")
+IMPACT_DECKS = deck_inputs("decks/impact.lig")
+
+
+def in_report(path, caption, category):
+    """``path`` as a rule output; a .png also goes into the Snakemake report (--report)."""
+    return report(path, caption=caption, category=category) if path.endswith(".png") else path
 
 
 def input_dir(wildcards, input):
@@ -92,7 +137,6 @@ def deposit_restart(wildcards):
     return f"results/{DEPOSIT_OF[wildcards.run]}/deposit/deposit.restart"
 
 
-
 def analyses_arg(wildcards):
     return ",".join(table_analyses(RUNS[wildcards.run].scene))
 
@@ -107,8 +151,11 @@ def swept_scenes():
 
 
 def sweep_summaries(wildcards):
-    return [f"results/{r.run_id}/tables/summary.json" for r in RUNS.values()
-            if r.scene_name == wildcards.scene and r.swept]
+    return [
+        f"results/{r.run_id}/tables/summary.json"
+        for r in RUNS.values()
+        if r.scene_name == wildcards.scene and r.swept
+    ]
 
 
 def sweep_items(wildcards):

@@ -5,12 +5,14 @@
 
 rule deposit:
     input:
-        decks=DECK_FILES,
+        decks=DEPOSIT_DECKS,
     output:
         restart="results/{dep}/deposit/deposit.restart",
         run="results/{dep}/deposit/run.json",
     log:
         "results/{dep}/deposit/liggghts.log",
+    conda:
+        "../envs/simulate.yaml"
     params:
         out=output_dir,
         vars=deposit_args,
@@ -23,16 +25,18 @@ rule deposit:
 rule impact:
     input:
         restart=deposit_restart,
-        decks=DECK_FILES,
+        decks=IMPACT_DECKS,
     output:
         run="results/{run}/impact/run.json",
     log:
         "results/{run}/impact/liggghts.log",
+    conda:
+        "../envs/simulate.yaml"
+    threads: RANKS
     params:
         out=output_dir,
         vars=impact_args,
         liggghts=liggghts_command,
-    threads: RANKS
     shell:
         # postproc checkpoint resumes a killed run from its latest complete checkpoint
         # (or clears the folder for a fresh start) and prints the matching -var arguments

@@ -3,11 +3,13 @@
 
 rule vtk:
     input:
-        run="results/{run}/impact/run.json",
+        run=rules.impact.output.run,
     output:
         directory("results/{run}/vtk"),
     log:
         "results/{run}/vtk.log",
+    conda:
+        "../envs/vtk.yaml"
     params:
         run_dir=input_dir,
         crown_width=crown_width,
@@ -19,11 +21,19 @@ rule vtk:
 # particle-only pass over the frames) and at the end
 rule render:
     input:
-        run="results/{run}/impact/run.json",
+        run=rules.impact.output.run,
     output:
-        directory("results/{run}/render"),
+        report(
+            directory("results/{run}/render"),
+            patterns=["{name}.png"],
+            caption="../report/render.rst",
+            category="Pictures",
+            subcategory="{run}",
+        ),
     log:
         "results/{run}/render.log",
+    conda:
+        "../envs/vtk.yaml"
     params:
         run_dir=input_dir,
         crown_width=crown_width,

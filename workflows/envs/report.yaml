@@ -1,0 +1,15 @@
+# The accuracy study's report (workflows/scripts/accuracy_report.py): tables, figure, docs,
+# with the pinned packages of requirements.lock; it imports postproc (scene checks, atomic writes).
+channels:
+  - conda-forge
+dependencies:
+  - python=3.11
+  - numpy=2.4.6
+  - pandas=3.1.2
+  - pyarrow=26.0.1
+  - matplotlib=3.11.2
+  - jsonschema=4.26.0
+  - pyyaml=6.0.4
+  - pip
+  - pip:
+      - -e ../..  # postproc (this repository)
