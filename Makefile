@@ -18,7 +18,10 @@ paper: setup
 test: setup
 	$(PYTHON) -m pytest $(PYTEST_ARGS)
 
+# ruff (pyproject.toml [tool.ruff]), snakefmt (line length 110) and Snakemake's own lint
 lint: setup
+	.venv/bin/ruff check postproc benchmarks workflows/scripts scripts tests
+	.venv/bin/snakefmt --check Snakefile workflows/rules
 	$(SNAKEMAKE) --lint
 
 # performance figures -> docs/benchmarks.md (see benchmarks/__main__.py); BENCH_ARGS for more options
