@@ -97,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
             res["p2_paper"] = bench_end_to_end(snap, rep, "paper", pandas_repeats=max(1, rep - 1))
             syn = tmp_root / "synthetic_p2"
             gen = write_synthetic(snap, syn, args.tiles, (0.5 if quick else 2.0) * 1e9)
-            log(f"P2 synthetic: {gen['frames']} frames, {gen['bytes'] / 1e9:.1f} GB in {gen['seconds']:.0f} s")
+            log(f"P2 synthetic: {gen['frames']} frames, {gen['bytes'] / 1e9:.1f} GB "
+                f"in {gen['seconds']:.0f} s")
             res["p2_synthetic"] = bench_end_to_end(syn, rep if not quick else 1, "synthetic",
                                                    pandas_repeats=1)
             res["p2_synthetic"]["generated"] = gen

@@ -9,6 +9,7 @@ from typing import Any
 
 from helpers import NO_DUMPS, impact_vars, loadavg, log, run_liggghts, stats
 
+
 def bench_mpi(tmp: Path, t_end: float, repeats: int) -> dict[str, Any]:
     if shutil.which("mpirun") is None:
         return {"skipped": "mpirun not found (apt-get install -y --no-install-recommends openmpi-bin)"}

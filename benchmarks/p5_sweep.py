@@ -10,6 +10,7 @@ from typing import Any
 
 from helpers import impact_vars, liggghts, loadavg, log, run_liggghts
 
+
 def bench_sweep(tmp: Path, t_end: float, n: int) -> dict[str, Any]:
     if shutil.which("mpirun") is None:
         return {"skipped": "mpirun not found"}

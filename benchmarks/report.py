@@ -13,6 +13,7 @@ from typing import Any
 
 from helpers import REPO, TARGETS, fmt_s, loadavg
 
+
 def environment(args: argparse.Namespace) -> dict[str, Any]:
     import numpy
     import pandas
@@ -57,7 +58,8 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
     p2 = res.get("p2_parsers")
     if p2:
         L += ["## P2 parsers (paper dumps, read every frame)", "",
-              "| dump | rows | index | compiled, per frame | pandas, per frame | pandas, one shot (whole file in memory) |",
+              "| dump | rows | index | compiled, per frame | pandas, per frame "
+              "| pandas, one shot (whole file in memory) |",
               "|---|---|---|---|---|---|"]
         for name in ("contacts", "particles"):
             r = p2[name]
@@ -65,8 +67,10 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
             L.append(f"| {name}.dump ({r['bytes'] / 1e6:.0f} MB, {r['frames']} frames) | {r['rows']} | "
                      f"{fmt_s(r['index'])} | "
                      + (f"{fmt_s(f['wall'])} = {f['mrows_per_s']:.2f} M rows/s | " if f else "- | ")
-                     + f"{fmt_s(r['pandas_per_frame']['wall'])} = {r['pandas_per_frame']['mrows_per_s']:.2f} M rows/s | "
-                     f"{fmt_s(r['pandas_one_shot']['wall'])} = {r['pandas_one_shot']['mrows_per_s']:.2f} M rows/s |")
+                     + f"{fmt_s(r['pandas_per_frame']['wall'])} = "
+                     f"{r['pandas_per_frame']['mrows_per_s']:.2f} M rows/s | "
+                     f"{fmt_s(r['pandas_one_shot']['wall'])} = "
+                     f"{r['pandas_one_shot']['mrows_per_s']:.2f} M rows/s |")
         L.append("")
     for key, title in (("p2_paper", "P2 end to end, paper dumps"),
                        ("p2_synthetic", "P2 end to end, synthetic dump")):
@@ -82,7 +86,8 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
         for parser in ("fast", "pandas"):
             if parser in r:
                 x = r[parser]
-                L.append(f"| {'compiled' if parser == 'fast' else 'pandas (fallback)'} | {fmt_s(x['wall'])} | "
+                name = "compiled" if parser == "fast" else "pandas (fallback)"
+                L.append(f"| {name} | {fmt_s(x['wall'])} | "
                          f"{fmt_s(x['cpu'])} | {x['mrows_per_s']:.2f} | {x['mrows_per_cpu_s']:.2f} | "
                          f"{x['mb_per_s']:.0f} |")
         prof = r["profile"]
@@ -96,7 +101,8 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
     p3 = res.get("p3_memory")
     if p3:
         L += ["## P3 memory", "", f"Free disk {p3['free_disk_gb']} GB. " + p3.get("note", ""), "",
-              "| synthetic dumps | frames | contact rows | tiles x paper | write | analyse wall | M rows/s | peak RSS |",
+              "| synthetic dumps | frames | contact rows | tiles x paper | write | analyse wall | M rows/s "
+              "| peak RSS |",
               "|---|---|---|---|---|---|---|---|"]
         for x in p3["runs"]:
             L.append(f"| {x['bytes'] / 1e9:.1f} GB | {x['frames']} | {x['contact_rows']} | {x['tiles']} "
@@ -130,7 +136,8 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
             L += [p4["skipped"], ""]
         else:
             L += [f"T_END {p4['t_end']} s, {p4['nproc']} cores.", "",
-                  "| outputs | 1 rank | 2 ranks | speed-up | load averages at each start |", "|---|---|---|---|---|"]
+                  "| outputs | 1 rank | 2 ranks | speed-up | load averages at each start |",
+                  "|---|---|---|---|---|"]
             for k in ("default outputs", "dump-free"):
                 x = p4[k]
                 L.append(f"| {k} | {fmt_s(x['1 rank'])} | {fmt_s(x['2 ranks'])} | x{x['speedup']:.2f} | "
@@ -157,17 +164,19 @@ def targets(res: dict[str, Any]) -> dict[str, Any]:
         r = res.get(key)
         if r and "fast" in r:
             m = r["fast"]["mrows_per_s"]
-            t[f"p2_{label}"] = {"target": f"P2 >= {TARGETS['p2_mrows_per_s']} M contact rows/s end to end ({label})",
+            t[f"p2_{label}"] = {"target": f"P2 >= {TARGETS['p2_mrows_per_s']} M contact rows/s end to end "
+                                          f"({label})",
                                 "measured": f"{m:.2f} M rows/s (CPU: {r['fast']['mrows_per_cpu_s']:.2f})",
                                 "baseline": f"pandas parser {r['pandas']['mrows_per_s']:.2f} M rows/s",
                                 "ok": m >= TARGETS["p2_mrows_per_s"]}
     p3 = res.get("p3_memory")
     if p3 and p3["runs"]:
-        big = p3["runs"][-1]
+        big, small = p3["runs"][-1], p3["runs"][0]
         peak = max(x["peak_rss_mb"] for x in p3["runs"])
         t["p3"] = {"target": f"P3 peak RSS <= {TARGETS['p3_peak_mb']:.0f} MB",
-                   "measured": f"{big['peak_rss_mb']:.0f} MB on {big['bytes'] / 1e9:.1f} GB ({big['frames']} frames)",
-                   "baseline": f"{p3['runs'][0]['peak_rss_mb']:.0f} MB on {p3['runs'][0]['bytes'] / 1e9:.1f} GB",
+                   "measured": f"{big['peak_rss_mb']:.0f} MB on {big['bytes'] / 1e9:.1f} GB "
+                               f"({big['frames']} frames)",
+                   "baseline": f"{small['peak_rss_mb']:.0f} MB on {small['bytes'] / 1e9:.1f} GB",
                    "ok": peak <= TARGETS["p3_peak_mb"]}
     p1 = res.get("p1_overhead")
     if p1:

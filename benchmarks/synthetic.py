@@ -26,7 +26,8 @@ def _format_rows(data, fmt: str) -> bytes:
 
 def _frame_header(step: int, n: int, kind: str, box: tuple[float, float, float, float]) -> bytes:
     word, cols = ("ATOMS", "id type radius mass x y vx vy omegaz v_fwall_x v_fwall_y") \
-        if kind == "atoms" else ("ENTRIES", " ".join(f"c_contacts[{i}]" for i in (1, 2, 4, 5, 6, 7, 8, 9, 10)))
+        if kind == "atoms" else ("ENTRIES",
+                                 " ".join(f"c_contacts[{i}]" for i in (1, 2, 4, 5, 6, 7, 8, 9, 10)))
     return (f"ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF {word}\n{n}\nITEM: BOX BOUNDS ff mm ff\n"
             f"{box[0]:g} {box[1]:g}\n{box[2]:g} {box[3]:g}\n-0.614687 0.614687\n"
             f"ITEM: {word} {cols} \n").encode()
@@ -36,10 +37,10 @@ def write_synthetic(src: Path, dst: Path, tiles: int, target_bytes: float, n_sou
                     ) -> dict[str, Any]:
     """Write a synthetic run folder (run.json, particles.dump, contacts.dump) of about
     ``target_bytes`` of dumps: ``tiles`` copies of paper frames side by side, cycled."""
+    import numpy as np
+
     from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
     from postproc.io.dump import DumpReader
-
-    import numpy as np
 
     t0 = time.perf_counter()
     dst.mkdir(parents=True, exist_ok=True)

@@ -37,7 +37,8 @@ def tables() -> str:
     for path in sorted((REPO / "decks" / "params").glob("*.lig")):
         title = path.read_text().splitlines()[0].lstrip("# ").strip()
         rows = [f"| `{n}` | {d} | {u} | {m.strip()} |" for n, d, u, m in VARIABLE.findall(path.read_text())]
-        parts.append(f"**{title}**\n\n| variable | default | unit | meaning |\n|---|---|---|---|\n" + "\n".join(rows))
+        head = "| variable | default | unit | meaning |\n|---|---|---|---|\n"
+        parts.append(f"**{title}**\n\n{head}" + "\n".join(rows))
     return "\n\n".join(parts)
 
 
@@ -109,7 +110,8 @@ def check_params(decks: Path = DECKS, deck_files: tuple[str, ...] = ("deposit.li
             check_unit(path, name, unit, records, "this file")
         for _, (name, _value, _unit, number) in records:
             if name not in params:
-                what = "no deck file declares it" if name not in declared else "it is not an index variable of this file"
+                what = ("no deck file declares it" if name not in declared
+                        else "it is not an index variable of this file")
                 problems.append(f"{_show(path, root)}: {name}: orphan PARAM record at line {number}: {what}")
 
     for deck in deck_files:

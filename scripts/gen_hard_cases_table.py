@@ -52,7 +52,8 @@ def main() -> int:
     lines = [HEADER]
     for r in rows:
         mark = {True: "ok", False: "FAIL", None: ""}[r.get("ok")]
-        lines.append(f"| {_fmt(r['case'])} | {_fmt(r['quantity'])} | {_fmt(r['bound'])} | {_fmt(r['measured'])} | {mark} |\n")
+        cells = (_fmt(r["case"]), _fmt(r["quantity"]), _fmt(r["bound"]), _fmt(r["measured"]), mark)
+        lines.append("| " + " | ".join(cells) + " |\n")
     TARGET.parent.mkdir(parents=True, exist_ok=True)
     TARGET.write_text("".join(lines))
     print(f"wrote {TARGET} ({len(rows)} rows)")

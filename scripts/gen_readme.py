@@ -19,7 +19,8 @@ SECTION = re.compile(r"(<!-- BEGIN (docs/[\w.-]+) -->\n)(.*?)(<!-- END \2 -->)",
 def render(text: str) -> str:
     def body(match: re.Match) -> str:
         path = REPO / match.group(2)
-        content = path.read_text().rstrip() + "\n" if path.is_file() else f"*{match.group(2)} not generated yet.*\n"
+        missing = f"*{match.group(2)} not generated yet.*\n"
+        content = path.read_text().rstrip() + "\n" if path.is_file() else missing
         return f"{match.group(1)}{content}{match.group(4)}"
 
     return SECTION.sub(body, text)

@@ -53,7 +53,8 @@ def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
         f"{_fmt(p['v_out'][1], '.3f')}) m/s, normal restitution {_fmt(p['restitution_normal'], '.3f')}, "
         f"energy restitution {_fmt(p['restitution_energy'], '.3f')}." if p.get("v_out") else
         f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, no rebound in the run.",
-        f"- Energy: input {e['e_input']:.0f} J (projectile {e['e_projectile_release']:.0f} J, the rest strain "
+        f"- Energy: input {e['e_input']:.0f} J (projectile {e['e_projectile_release']:.0f} J, "
+        "the rest strain "
         f"energy stored in the deposit); friction work at the end {e['w_friction_final']:.0f} J; "
         f"energy injected by the stiffness change of LIGGGHTS's tangential spring (largest) "
         f"{100 * e.get('spring_source_max', float('nan')):.2f} % of the input; largest excess of the total "

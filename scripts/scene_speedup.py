@@ -1,9 +1,10 @@
 """Measure what a projectile-only scene saves: a full-analysis scene vs its rebound-only twin.
 
 Pairs: paper vs paper-rebound (the 100 Rm x 50 Rm sample, 3 s) and demo vs projectile (the
-40 Rm x 20 Rm sample, 0.5 s). Each pair shares one deposit made by the script. Each repeat runs the impact deck with the scene's own
--var arguments and then `postproc analyse` with the scene's analyses, exactly as the workflow
-does; wall times are medians over repeats. Writes docs/scene_speedup.json and .md.
+40 Rm x 20 Rm sample, 0.5 s). Each pair shares one deposit made by the script. Each repeat runs
+the impact deck with the scene's own -var arguments and then `postproc analyse` with the scene's
+analyses, exactly as the workflow does; wall times are medians over repeats. Writes
+docs/scene_speedup.json and .md.
 
     .venv/bin/python scripts/scene_speedup.py [--repeats 3] [--pairs demo:projectile]
 """
@@ -23,8 +24,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from postproc.scene import (SCENE_DIR, deposit_vars, impact_vars, load_scene,  # noqa: E402
-                            table_analyses, var_args)
+from postproc.scene import SCENE_DIR, deposit_vars, impact_vars, load_scene, table_analyses, var_args  # noqa: E402
 
 
 def _timed(cmd: list[str]) -> float:
@@ -42,8 +42,9 @@ def measure(scene_name: str, restart: Path, work: Path, repeats: int) -> dict:
                            "-var", "DEPOSIT", str(restart), *var_args(impact_vars(scene)).split()]))
         subprocess.run([sys.executable, "-m", "postproc", "provenance", str(out)], cwd=REPO, check=True,
                        capture_output=True)
-        post.append(_timed([sys.executable, "-m", "postproc", "analyse", str(out), "--out", str(out / "tables"),
-                            "--analyses", ",".join(table_analyses(scene)), "-q"]))
+        post.append(_timed([sys.executable, "-m", "postproc", "analyse", str(out),
+                            "--out", str(out / "tables"), "--analyses", ",".join(table_analyses(scene)),
+                            "-q"]))
     summary = json.loads((work / f"{scene_name}_0" / "tables" / "summary.json").read_text())["projectile"]
     dump_bytes = sum(p.stat().st_size for p in (work / f"{scene_name}_0").glob("*.dump"))
     return {"scene": scene_name, "liggghts_s": statistics.median(sim), "postproc_s": statistics.median(post),
@@ -70,7 +71,8 @@ def _row(r: dict) -> str:
     v = r["rebound"]
     return (f"| {r['scene']} | {r['liggghts_s']:.2f} | {r['postproc_s']:.2f} | {r['total_s']:.2f} "
             f"({r['spread_total_s'][0]:.2f}-{r['spread_total_s'][1]:.2f}) | {r['dump_bytes'] / 1e6:.1f} | "
-            f"{v['v_out'][0]:.6g}, {v['v_out'][1]:.6g} | {v['restitution_normal']:.6g} | {v['rebound_time']:.6g} |")
+            f"{v['v_out'][0]:.6g}, {v['v_out'][1]:.6g} | {v['restitution_normal']:.6g} | "
+            f"{v['rebound_time']:.6g} |")
 
 
 def main() -> int:
@@ -83,9 +85,11 @@ def main() -> int:
     results = {f"{a}:{b}": run_pair(a, b, args.repeats) for a, b in pairs}
     docs = REPO / "docs"
     docs.mkdir(exist_ok=True)
-    (docs / "scene_speedup.json").write_text(json.dumps({"repeats": args.repeats, "pairs": results}, indent=2) + "\n")
-    lines = ["| scene | LIGGGHTS (s) | postproc (s) | total (s), median (min-max) | dumps (MB) | rebound v_out (m/s) "
-             "| normal restitution | rebound time (s) |", "|---|---|---|---|---|---|---|---|"]
+    record = {"repeats": args.repeats, "pairs": results}
+    (docs / "scene_speedup.json").write_text(json.dumps(record, indent=2) + "\n")
+    lines = ["| scene | LIGGGHTS (s) | postproc (s) | total (s), median (min-max) | dumps (MB) "
+             "| rebound v_out (m/s) | normal restitution | rebound time (s) |",
+             "|---|---|---|---|---|---|---|---|"]
     for res in results.values():
         lines += [_row(res["full"]), _row(res["projectile_only"])]
     lines.append("")

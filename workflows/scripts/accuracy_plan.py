@@ -30,8 +30,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from postproc.scene import (SceneError, check_semantics, deposit_vars, impact_vars, load_scene,
-                            validate_against_schema)
+from postproc.scene import (
+    SceneError,
+    check_semantics,
+    deposit_vars,
+    impact_vars,
+    load_scene,
+    validate_against_schema,
+)
 
 FAMILIES = ("dt_fraction", "dump_every", "g_scale", "size_rm")
 DEFAULTS: dict[str, Any] = {"dt_fraction": 0.1, "dump_every": 100, "g_scale": 1.0, "size_rm": [100, 50]}
@@ -149,7 +155,8 @@ def variant_scene(base: dict[str, Any], setting: Mapping[str, Any], t_end: float
     num["dump_every"] = int(setting["dump_every"])
     num["t_end"] = float(t_end)
     num["checkpoint_dt"] = min(num["checkpoint_dt"], 10 * float(t_end))
-    scene["sample"]["material"]["shear_modulus"] = base["sample"]["material"]["shear_modulus"] * setting["g_scale"]
+    material = scene["sample"]["material"]
+    material["shear_modulus"] = base["sample"]["material"]["shear_modulus"] * setting["g_scale"]
     scene["sample"]["length_rm"], scene["sample"]["depth_rm"] = (float(s) for s in setting["size_rm"])
     return scene
 
@@ -160,7 +167,8 @@ def _with_dump_time(defaults: Mapping[str, Any], family: str, value: Any, fixed_
     so that their errors are integration errors, not a coarser or finer sampling in time."""
     setting = {**defaults, family: value}
     if fixed_time and family in ("dt_fraction", "g_scale"):
-        ratio = (defaults["dt_fraction"] / setting["dt_fraction"]) * math.sqrt(setting["g_scale"] / defaults["g_scale"])
+        ratio = ((defaults["dt_fraction"] / setting["dt_fraction"])
+                 * math.sqrt(setting["g_scale"] / defaults["g_scale"]))
         setting["dump_every"] = max(1, int(round(defaults["dump_every"] * ratio)))
     return setting
 

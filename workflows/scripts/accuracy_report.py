@@ -213,7 +213,8 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
                "within_tolerance": within(errors, manifest["tolerance"]),
                "worst_metric_no_events": worst_metric_ne, "worst_error_no_events": worst_error_ne,
                "within_tolerance_no_events": within(smooth, manifest["tolerance"]),
-               "liggghts_s": imp["s"], "liggghts_cpu_s": imp["cpu_time"], "liggghts_max_rss_mb": imp["max_rss"],
+               "liggghts_s": imp["s"], "liggghts_cpu_s": imp["cpu_time"],
+               "liggghts_max_rss_mb": imp["max_rss"],
                "analyse_s": ana["s"], "analyse_cpu_s": ana["cpu_time"], "analyse_max_rss_mb": ana["max_rss"],
                "timing_repeats": imp["n"], "dump_bytes": dump_bytes(run_dir / "impact")}
         row["total_s"] = row["liggghts_s"] + row["analyse_s"]
@@ -356,10 +357,12 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
     """docs/accuracy.md: generated, not hand-edited."""
     facts = facts or {}
     deps = table.drop_duplicates("deposit").dropna(subset=["deposit"])
-    deposits = ", ".join(f"G x{r.g_scale:g} {r.deposit_s:.0f} s" for r in deps.sort_values("g_scale").itertuples())
+    deposits = ", ".join(f"G x{r.g_scale:g} {r.deposit_s:.0f} s"
+                         for r in deps.sort_values("g_scale").itertuples())
     stop = facts.get("stop_fraction_min", math.nan)
     stop_note = (f"In the references every crown's `openings_stop_time` (99 % of its count at t_end) is at "
-                 f"least {100 * stop:.0f} % of t_end = {manifest['t_end']:g} s: the openings have not stopped "
+                 f"least {100 * stop:.0f} % of t_end = {manifest['t_end']:g} s: "
+                 "the openings have not stopped "
                  f"by t_end, and this metric's small errors say little." if stop >= 0.8 else
                  f"`openings_stop_time` is the time at which a crown reaches 99 % of its count at t_end "
                  f"(earliest in the references: {100 * stop:.0f} % of t_end).")
@@ -368,6 +371,9 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
     d = manifest["defaults"]
     size = "x".join(_fmt(s) for s in d["size_rm"])
     hertz = manifest.get("dt_hertz_fraction")
+    sampling = ("keep the defaults' dump interval in physical time, so their KE peaks fall on the same frames"
+                if manifest.get("dump_fixed_time", True)
+                else "dump every dump_every steps, so their sampling in time changes with dt")
     short = (f"**Reduced study**: t_end = {manifest['t_end']:g} s, not the paper's 3 s. "
              if manifest["t_end"] < 3 else "")
     return f"""# What accuracy costs in time
@@ -401,7 +407,7 @@ Reading the table:
   even when the energy propagation agrees; their errors are the divergence of two equally valid
   trajectories, not a convergence error. The dump family changes only the sampling of one
   trajectory: there, events between two frames are missed, and counts fall as dumps get sparser.
-* The dt and G families {"keep the defaults' dump interval in physical time, so their KE peaks fall on the same frames" if manifest.get("dump_fixed_time", True) else "dump every dump_every steps, so their sampling in time changes with dt"}.
+* The dt and G families {sampling}.
   A KE-peak time is known to one dump interval: at {_fmt(d['dump_every'])} steps that is a large part of
   the few-ms peak times of the inner crowns, which the dump family shows.
 * Per-crown errors are the max over crowns, often set by an outer, low-energy crown; the
@@ -440,7 +446,8 @@ def write_report(manifest_path: Path, out: Path, docs: Path | None = None,
     written["png"] = pareto_figure(table, out / "pareto.png", manifest["tolerance"])
     if docs is not None:
         docs = Path(docs)
-        written["docs_png"] = pareto_figure(table, docs / "accuracy_pareto.png", manifest["tolerance"], dpi=80)
+        written["docs_png"] = pareto_figure(table, docs / "accuracy_pareto.png", manifest["tolerance"],
+                                            dpi=80)
         atomic_write_text(docs / "accuracy.md", docs_text(table, manifest, "accuracy_pareto.png",
                                                            reference_facts(manifest, root)))
         written["docs_md"] = docs / "accuracy.md"
