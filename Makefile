@@ -18,15 +18,18 @@ paper: setup
 test: setup
 	$(PYTHON) -m pytest $(PYTEST_ARGS)
 
+# ruff (pyproject.toml [tool.ruff]), snakefmt (line length 110) and Snakemake's own lint
 lint: setup
+	.venv/bin/ruff check postproc benchmarks workflows/scripts scripts tests
+	.venv/bin/snakefmt --check Snakefile workflows/rules
 	$(SNAKEMAKE) --lint
 
-# performance figures -> docs/benchmarks.md (see postproc/bench.py)
+# performance figures -> docs/benchmarks.md (see benchmarks/__main__.py); BENCH_ARGS for more options
 bench: setup
-	$(PYTHON) -m postproc.bench
+	$(PYTHON) benchmarks $(BENCH_ARGS)
 
 bench-quick: setup
-	$(PYTHON) -m postproc.bench --quick
+	$(PYTHON) benchmarks --quick $(BENCH_ARGS)
 
 # accuracy against cost -> results/accuracy/, docs/accuracy.md (about an hour)
 accuracy: setup
