@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pp_fixtures import frame_text, write_dump
+from handmade import frame_text, write_dump
 from postproc.frames import ContactFrame, ParticleFrame, iter_frames, pair_keys
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpError, DumpReader, find_markers

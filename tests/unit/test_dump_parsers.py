@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pp_fixtures import _fmt, frame_text, small_impact, write_dump  # noqa: F401
+from handmade import _fmt, frame_text, small_impact, write_dump  # noqa: F401
 from postproc.io import dump
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpError, DumpReader, fast_parser_available, find_markers

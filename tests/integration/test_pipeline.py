@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pp_fixtures import REPO, needs_liggghts, small_impact, two_sphere_run  # noqa: F401
+from handmade import REPO, needs_liggghts, small_impact, two_sphere_run  # noqa: F401
 from postproc.frames import iter_frames
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
