@@ -1,27 +1,24 @@
-"""Shared helpers and fixtures of the post-processor tests (tests/test_pp_*.py).
+"""Hand-made inputs of the unit tests (no LIGGGHTS).
 
-* :func:`write_dump` writes hand-built ``dump custom`` / ``dump local`` frames.
-* :func:`two_sphere_run` runs a tiny two-sphere LIGGGHTS deck (written into a folder).
-* ``small_impact`` (session fixture) runs a very small deposit (12 x 8 Rm, ~1 s) and two short
-  impacts of it (frictional and frictionless), each followed by ``postproc provenance``.
+* :func:`frame_text` / :func:`write_dump` write hand-built ``dump custom`` / ``dump local`` frames;
+* :func:`particles` / :func:`contacts` build :class:`ParticleFrame` / :class:`ContactFrame`
+  directly, :func:`run` runs analyses on them; :data:`FRAMES` and :data:`CROWNS` are five grains
+  on the x axis in three frames, with hand-worked answers in the tests that use them.
 """
 
 from __future__ import annotations
 
-import shutil
-import subprocess
-import sys
 from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-import pytest
-
+from postproc.analysis.base import Runner, RunContext
+from postproc.frames import ContactFrame, ParticleFrame
+from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
-
-REPO = Path(__file__).resolve().parents[1]
-LIGGGHTS = shutil.which("liggghts")
-needs_liggghts = pytest.mark.skipif(LIGGGHTS is None, reason="liggghts binary not found")
+from postproc.material import Material
+from postproc.state import FrameState
+from postproc.walls import Walls
 
 PARTICLE_HEADER = " ".join(c.header for c in PARTICLE_COLUMNS)
 CONTACT_HEADER = " ".join(c.header for c in CONTACT_COLUMNS)
@@ -49,84 +46,50 @@ def write_dump(path: Path, frames: Iterable[tuple[int, list]], kind: str = "atom
     return path
 
 
-TWO_SPHERE_DECK = """\
-units           si
-atom_style      granular
-atom_modify     map array
-boundary        f f f
-newton          off
-communicate     single vel yes
-hard_particles  yes
-region          domain block -0.1 0.1 -0.1 0.1 -0.05 0.05 units box
-create_box      1 domain
-neighbor        0.002 bin
-neigh_modify    delay 0
-fix m1 all property/global youngsModulus peratomtype {youngs}
-fix m2 all property/global poissonsRatio peratomtype {nu}
-fix m3 all property/global coefficientRestitution peratomtypepair 1 1.0
-fix m4 all property/global coefficientFriction peratomtypepair 1 0.5
-pair_style gran model hertz tangential history tangential_damping off
-pair_coeff * *
-timestep        {dt}
-create_atoms    1 single -0.0092 0.0 0.0 units box
-create_atoms    1 single 0.0092 0.0 0.0 units box
-set atom 1 diameter 0.02 density 2650 vx 2.0 vy 0.0
-set atom 2 diameter 0.016 density 2650 vx -2.0 vy 0.0
-fix integ all nve/sphere
-fix slab all setforce NULL NULL 0.0
-variable fwall_x atom 0.0
-variable fwall_y atom 0.0
-compute contacts all pair/gran/local id force history delta
-dump dc all local {every} contacts.dump c_contacts[1] c_contacts[2] c_contacts[4] &
-     c_contacts[5] c_contacts[6] c_contacts[7] c_contacts[8] c_contacts[9] c_contacts[10]
-dump_modify dc format "%.0f %.0f %.16g %.16g %.16g %.16g %.16g %.16g %.16g"
-dump dp all custom {every} particles.dump id type radius mass x y vx vy omegaz v_fwall_x v_fwall_y
-dump_modify dp format "%d %d %.16g %.16g %.16g %.16g %.16g %.16g %.16g %.16g %.16g"
-run {steps}
-"""
+# ------------------------------------------------------------------ frames built directly
+MAT = Material(youngs=1e11, poisson=0.25)
 
 
-def two_sphere_run(folder: Path, dt: float, t_end: float = 1.2e-4, every: int = 5,
-                   youngs: float = 1e11, nu: float = 0.25) -> Path:
-    """Head-on collision of two spheres (r = 10 and 8 mm, 2 m/s each), no gravity, no walls.
-
-    Dumps are written with 16 significant digits so that dump rounding is far below the
-    integration error being tested.
-    """
-    folder.mkdir(parents=True, exist_ok=True)
-    deck = folder / "two.lig"
-    deck.write_text(TWO_SPHERE_DECK.format(youngs=youngs, nu=nu, dt=dt, every=every,
-                                           steps=int(round(t_end / dt))))
-    subprocess.run([LIGGGHTS, "-in", deck.name, "-echo", "none", "-log", "none"], cwd=folder,
-                   check=True, capture_output=True, timeout=60)
-    return folder
+def particles(step, xs, ys=None, radius=0.5, mass=1.0, vx=None, omegaz=None, types=None,
+              fwall=None):
+    n = len(xs)
+    ys = np.zeros(n) if ys is None else np.asarray(ys, float)
+    z = np.zeros(n)
+    fw = (z, z) if fwall is None else (np.asarray(fwall[0], float), np.asarray(fwall[1], float))
+    return ParticleFrame(step, np.arange(1, n + 1, dtype=np.int64),
+                         np.ones(n, np.int64) if types is None else np.asarray(types, np.int64),
+                         np.full(n, radius), np.full(n, mass), np.asarray(xs, float), ys,
+                         z.copy() if vx is None else np.asarray(vx, float), z.copy(),
+                         z.copy() if omegaz is None else np.asarray(omegaz, float), *fw)
 
 
-def _liggghts(args: list[str], timeout: float = 120) -> None:
-    subprocess.run([LIGGGHTS, *args, "-echo", "none"], cwd=REPO, check=True,
-                   capture_output=True, timeout=timeout)
+def contacts(step, rows):
+    """rows: (id1, id2, fx, fy, delta)."""
+    a = np.asarray(rows, float).reshape(-1, 5)
+    z = np.zeros(len(a))
+    return ContactFrame(step, a[:, 0].astype(np.int64), a[:, 1].astype(np.int64), a[:, 2],
+                        a[:, 3], z, z, z, z, a[:, 4])
 
 
-def _provenance(run_dir: Path) -> None:
-    subprocess.run([sys.executable, "-m", "postproc", "provenance", str(run_dir)], cwd=REPO,
-                   check=True, capture_output=True, timeout=60)
+def run(frames, crowns, analyses, impact_step=0, g=0.0):
+    states = [FrameState(p, c, crowns, MAT, Walls.none()) for p, c in frames]
+    ctx = RunContext({}, 1.0, crowns, MAT, Walls.none(), crowns.centre, impact_step, states[0],
+                     None, g)
+    return Runner(analyses).run(states, ctx)
 
 
-@pytest.fixture(scope="session")
-def small_impact(tmp_path_factory) -> dict[str, Path]:
-    """A 12 x 8 Rm deposit and two 0.03 s impacts on it (``friction``, ``frictionless``)."""
-    if LIGGGHTS is None:
-        pytest.skip("liggghts binary not found")
-    base = tmp_path_factory.mktemp("pp_small")
-    dep = base / "deposit"
-    _liggghts(["-in", "decks/deposit.lig", "-var", "L_RM", "12", "-var", "D_RM", "8",
-               "-var", "T_MAX", "3", "-var", "OUT", str(dep)])
-    runs = {}
-    for name, extra in (("friction", []), ("frictionless", ["-var", "FRICTION", "0"])):
-        out = base / name
-        _liggghts(["-in", "decks/impact.lig", "-var", "DEPOSIT", str(dep / "deposit.restart"),
-                   "-var", "L_RM", "12", "-var", "D_RM", "8", "-var", "OUT", str(out),
-                   "-var", "T_END", "0.03", "-var", "DUMP_EVERY", "20", *extra])
-        _provenance(out)
-        runs[name] = out
-    return runs
+# Five grains on the x axis, r = 0.625, centres 0.5 .. 4.5 (+ shift), so delta = 0.25 and
+# every contact point x1 + (r - delta/2) n is the midpoint: x = 1, 2, 3, 4 (+ shift), exactly on
+# the crown edges k w (w = 1): a point at d = k w belongs to crown k, whatever the id order.
+CROWNS = Crowns(ImpactPoint(0.0, 0.0, 0, "test"), 1.0, 6)
+X = np.array([0.5, 1.5, 2.5, 3.5, 4.5])
+# A: (1,2) Fn 10, (2,3) 2, (3,4) 3 -> mean 5, strong (1,2)
+# B: (2,1) listed reversed Fn 1, (2,3) 9, (4,5) 2 -> mean 4, strong (2,3); (3,4) opened,
+#    (4,5) created, (1,2) strong->weak, (2,3) weak->strong
+# C (all grains shifted by +1): (1,2) 6, (4,5) 2 -> mean 4, strong (1,2): (2,3) opened,
+#    (1,2) weak->strong (crown at C: contact point 2.0 -> crown 2)
+FRAMES = [
+    (particles(0, X, radius=0.625), contacts(0, [(1, 2, -10, 0, 0.25), (2, 3, 2, 0, 0.25), (3, 4, -3, 0, 0.25)])),
+    (particles(1, X, radius=0.625), contacts(1, [(2, 1, 1, 0, 0.25), (2, 3, -9, 0, 0.25), (4, 5, 2, 0, 0.25)])),
+    (particles(2, X + 1.0, radius=0.625), contacts(2, [(1, 2, 6, 0, 0.25), (4, 5, -2, 0, 0.25)])),
+]

@@ -1,4 +1,5 @@
-"""Real LIGGGHTS runs of the decks: the sample, the trimming, the projectile, zero damping."""
+"""Real LIGGGHTS runs of the decks: the sample, the trimming, the projectile, zero damping, the
+dump headers of the column contract, the 3D variant on two MPI ranks."""
 
 from __future__ import annotations
 
@@ -9,10 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, first_frame, last_frame, run_deck
+from conftest import first_frame, last_frame, run_deck
+from postproc.io import contract
 from postproc.io.runinfo import parse_params
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 RM, MASS_RATIO, RHO = 0.3, 10.0, 2650.0
 SIZE_RATIO = MASS_RATIO ** (1 / 3)
@@ -53,9 +55,9 @@ def test_deposit_is_a_dense_quasi_2d_packing(small_deposit: Path) -> None:
     assert params["settled"] == "yes"
 
 
-def test_trimmed_sample_lies_inside_the_walls_at_z0(small_impact: Path) -> None:
-    params, _, effects = parse_params(small_impact / "params.txt")
-    p = _columns(small_impact / "final.dump")
+def test_trimmed_sample_lies_inside_the_walls_at_z0(impact_40x20: Path) -> None:
+    params, _, effects = parse_params(impact_40x20 / "params.txt")
+    p = _columns(impact_40x20 / "final.dump")
     grains = p["type"] == 1
     r, x, y = p["radius"][grains], p["x"][grains], p["y"][grains]
     # grains may touch a wall: allow the largest elastic overlap, a tiny fraction of a radius
@@ -68,15 +70,15 @@ def test_trimmed_sample_lies_inside_the_walls_at_z0(small_impact: Path) -> None:
     assert any(e.startswith("wall:") for e in effects) and any(e.startswith("gravity") for e in effects)
 
 
-def test_trim_keeps_no_particle_above_the_depth(small_impact: Path) -> None:
-    names, values = first_frame(small_impact / "particles.dump")
+def test_trim_keeps_no_particle_above_the_depth(impact_40x20: Path) -> None:
+    names, values = first_frame(impact_40x20 / "particles.dump")
     p = {n: values[:, i] for i, n in enumerate(names)}
     grains = p["type"] == 1
     assert np.all(p["y"][grains] + p["radius"][grains] <= 20 * RM + 1e-9)
 
 
-def test_projectile_starts_just_above_the_surface_with_the_requested_velocity(small_impact: Path) -> None:
-    names, values = first_frame(small_impact / "particles.dump")
+def test_projectile_starts_just_above_the_surface_with_the_requested_velocity(impact_40x20: Path) -> None:
+    names, values = first_frame(impact_40x20 / "particles.dump")
     p = {n: values[:, i] for i, n in enumerate(names)}
     proj = np.flatnonzero(p["type"] == 2)
     assert proj.size == 1
@@ -93,7 +95,7 @@ def test_projectile_starts_just_above_the_surface_with_the_requested_velocity(sm
     under = np.abs(dx) < reach
     drop = dy[under] - np.sqrt(reach[under] ** 2 - dx[under] ** 2)
     assert drop.min() == pytest.approx(0.01 * RM, abs=1e-8)
-    params, _, _ = parse_params(small_impact / "params.txt")
+    params, _, _ = parse_params(impact_40x20 / "params.txt")
     assert p["x"][k] == pytest.approx(params["x_impact"], abs=1e-9)
     assert p["x"][k] == pytest.approx(0.5 * (params["wall_xlo"] + params["wall_xhi"]), abs=1e-9)
 
@@ -116,10 +118,10 @@ def test_deck_refuses_a_missing_restart_with_liggghts_error_text(tmp_path: Path)
     assert not (tmp_path / "particles.dump").exists()
 
 
-def test_impact_deck_records_its_parameters_first(small_impact: Path) -> None:
-    text = (small_impact / "params.txt").read_text().splitlines()
+def test_impact_deck_records_its_parameters_first(impact_40x20: Path) -> None:
+    text = (impact_40x20 / "params.txt").read_text().splitlines()
     assert text[0] == "PARAM PHASE impact [-]"
-    params, units, _ = parse_params(small_impact / "params.txt")
+    params, units, _ = parse_params(impact_40x20 / "params.txt")
     assert params["V"] == 20 and units["V"] == "m/s"
     assert params["dt"] == pytest.approx(min(0.1 * params["t_rayleigh"], 0.05 * params["t_hertz"]), rel=1e-12)
 
@@ -146,18 +148,13 @@ def test_run_ends_once_the_grains_kinetic_energy_has_decayed(small_deposit: Path
 
 def test_3d_variant_deposits_and_impacts_with_two_mpi_ranks(tmp_path: Path) -> None:
     import shutil
-    import subprocess
 
     if shutil.which("mpirun") is None:
         pytest.fail("mpirun is missing: the Debian liggghts package depends on an MPI runtime")
     sample = {"SLAB2D": 0, "L_RM": 16, "D_RM": 8, "W_RM": 8}
 
-    def mpi(deck: str, out: Path, **variables: object) -> subprocess.CompletedProcess:
-        args = ["stdbuf", "-o0", "-e0", "mpirun", "--allow-run-as-root", "-np", "2", "liggghts", "-echo",
-                "none", "-in", deck, "-var", "OUT", str(out)]
-        for name, value in {**sample, **variables}.items():
-            args += ["-var", name, str(value)]
-        return subprocess.run(args, cwd=REPO, capture_output=True, text=True, errors="replace", timeout=600)
+    def mpi(deck: str, out: Path, **variables: object):
+        return run_deck(deck, out, check=False, ranks=2, **{**sample, **variables})
 
     dep = mpi("decks/deposit.lig", tmp_path / "dep", T_MAX=1.5, T_MIN=0.5)
     assert dep.returncode == 0, dep.stdout[-2000:]
@@ -177,3 +174,17 @@ def test_3d_variant_deposits_and_impacts_with_two_mpi_ranks(tmp_path: Path) -> N
     assert params["p_z0"] == pytest.approx(0.5 * width, rel=1e-9)  # launched at mid-width
     assert not any(e.startswith("slab2d") for e in effects)
     assert any("front and back" in e for e in effects)
+
+
+def test_real_dump_headers_follow_the_contract(impact_40x20: Path) -> None:
+    def header(path: Path, item: str) -> list[str]:
+        with open(path) as handle:
+            for line in handle:
+                if line.startswith(item):
+                    return line.split()[2:]
+        raise AssertionError(f"{path}: no {item} line")
+
+    assert header(impact_40x20 / "particles.dump", "ITEM: ATOMS") == contract.headers(contract.PARTICLE_COLUMNS)
+    assert header(impact_40x20 / "contacts.dump", "ITEM: ENTRIES") == contract.headers(contract.CONTACT_COLUMNS)
+    first = (impact_40x20 / "projectile.txt").read_text().splitlines()[0]
+    assert first.lstrip("# ").split() == contract.headers(contract.PROJECTILE_COLUMNS)

@@ -4,10 +4,8 @@ identical tables."""
 
 from __future__ import annotations
 
-import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,24 +14,24 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import REPO, SMALL_SAMPLE, run_deck
+from conftest import REPO, SMALL_SAMPLE, run_deck, snakemake
 from postproc.io.checkpoint import checkpoints, last_printed_step, prepare_run_dir
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
 from postproc.io.runinfo import write_run_json
+from postproc.liggghts import liggghts_argv, var_argv
 from postproc.pipeline import analyse
 from postproc.scene import SCENE_DIR, read_yaml
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 IMPACT_ARGS = {**SMALL_SAMPLE, "T_END": 0.3, "DUMP_EVERY": 50, "CKPT_DT": 0.02}
 
 
 def _command(out: Path, extra: list[str]) -> list[str]:
-    args = ["liggghts", "-echo", "none", "-in", "decks/impact.lig", "-var", "OUT", str(out), *extra]
-    for name, value in IMPACT_ARGS.items():
-        args += ["-var", name, str(value)]
-    return args
+    """The impact deck's command line: OUT, then ``extra`` (prepare_run_dir's), then IMPACT_ARGS."""
+    argv = liggghts_argv("decks/impact.lig", out=out)
+    return argv + extra + var_argv(IMPACT_ARGS)
 
 
 def _key() -> str:
@@ -132,23 +130,15 @@ def test_same_scene_and_seed_give_identical_tables(tmp_path: Path) -> None:
         pd.testing.assert_frame_equal(tables[0][name], tables[1][name], check_exact=True)
 
 
-def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log() -> None:
+def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_copy: Path) -> None:
     scene = read_yaml(SCENE_DIR / "demo.yaml")
     scene["effects"]["walls"]["sides"] = False  # the grains spread out of the box: lost atoms
     scene["numerics"]["t_end"] = 2.0
-    path = SCENE_DIR / "zz_test_fail.yaml"
-    path.write_text(yaml.safe_dump(scene))
-    results = REPO / "results" / "zz_test_fail"
-    try:
-        proc = subprocess.run([sys.executable, "-m", "snakemake", "--cores", "1", "--config",
-                               "scenes=zz_test_fail", "--", "results/zz_test_fail/impact/run.json"],
-                              cwd=REPO, capture_output=True, text=True, timeout=900)
-        log = (results / "impact" / "liggghts.log").read_text(errors="replace")
-    finally:
-        path.unlink()
-    try:
-        assert proc.returncode != 0
-        assert "ERROR" in log and "Lost atoms" in log, log[-2000:]
-        assert not (results / "impact" / "run.json").exists()
-    finally:
-        shutil.rmtree(results, ignore_errors=True)
+    (workflow_copy / "workflows" / "scenes" / "zz_test_fail.yaml").write_text(yaml.safe_dump(scene))
+    results = workflow_copy / "results" / "zz_test_fail"
+    proc = snakemake(workflow_copy, "--cores", "1", "--config", "scenes=zz_test_fail", "--",
+                     "results/zz_test_fail/impact/run.json", timeout=900)
+    log = (results / "impact" / "liggghts.log").read_text(errors="replace")
+    assert proc.returncode != 0
+    assert "ERROR" in log and "Lost atoms" in log, log[-2000:]
+    assert not (results / "impact" / "run.json").exists()

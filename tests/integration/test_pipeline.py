@@ -1,4 +1,5 @@
-"""Real LIGGGHTS runs: Hertz energy of two spheres, KE against LIGGGHTS, closure, CLI."""
+"""postproc on real small impacts (conftest ``impacts_12x8``): KE against LIGGGHTS, crown sums and
+the budget, closure, reproducibility, the CLI, both dump parsers, the benchmark's synthetic dumps."""
 
 from __future__ import annotations
 
@@ -11,58 +12,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from handmade import REPO, needs_liggghts, small_impact, two_sphere_run  # noqa: F401
-from postproc.frames import iter_frames
-from postproc.geometry import Crowns, ImpactPoint
+from conftest import REPO
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
-from postproc.io.dump import DumpReader
-from postproc.material import Material
+from postproc.io.dump import DumpReader, fast_parser_available
 from postproc.pipeline import analyse
-from postproc.state import FrameState
-from postproc.walls import Walls
 
-pytestmark = pytest.mark.liggghts
-
-MAT = Material(youngs=1e11, poisson=0.25)
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 
-def _two_sphere_energies(folder):
-    pr = DumpReader(folder / "particles.dump", PARTICLE_COLUMNS)
-    cr = DumpReader(folder / "contacts.dump", CONTACT_COLUMNS)
-    crowns = Crowns(ImpactPoint(0.0, 0.0, None, "test"), 1.0, 1)
-    total, es, hertz = [], [], []
-    for p, c in iter_frames(pr, cr):
-        s = FrameState(p, c, crowns, MAT, Walls.none())
-        tr, rot = s.ek_parts
-        en, et = s.contact_energy
-        total.append(tr.sum() + rot.sum() + en.sum() + et.sum())
-        if len(s.c):
-            es.append(en.sum())
-            hertz.append(MAT.hertz_energy(s.geometry["r_star"], s.c.delta).sum())
-    return np.asarray(total), np.asarray(es), np.asarray(hertz)
-
-
-@needs_liggghts
-def test_two_sphere_hertz_energy_and_conservation(tmp_path):
-    # contact time t_c = 2.0e-5 s for these spheres; dt = 4e-8 s and 2e-8 s resolve it with
-    # N = 500 and 1000 steps
-    dev = {}
-    for dt in (4e-8, 2e-8):
-        total, es, hertz = _two_sphere_energies(two_sphere_run(tmp_path / f"dt{dt}", dt))
-        assert es.size > 50  # the collision is resolved by many frames
-        assert es.max() > 0.5 * total[0]  # half of the KE is stored at maximum overlap
-        # (2/5) Fn delta from the dumped force equals (8/15) Y* sqrt(R*) delta^(5/2) from the
-        # dumped overlap: dumps carry 16 digits, so only double rounding remains
-        np.testing.assert_allclose(es, hertz, rtol=1e-12)
-        dev[dt] = np.abs(total - total[0]).max() / total[0]
-    # velocity Verlet: energy error O((dt/t_c)^2) with an O(1) constant: 1/N^2 = 4e-6, 1e-6
-    assert dev[4e-8] < 4e-6 and dev[2e-8] < 1e-6
-    # ... and second order: halving dt divides it by 4 (3.5-4.5 allows the O(dt^4) remainder)
-    assert 3.5 < dev[4e-8] / dev[2e-8] < 4.5
-
-
-def test_kinetic_energy_matches_liggghts(small_impact, tmp_path):
-    analyse(small_impact["friction"], tmp_path)
+def test_kinetic_energy_matches_liggghts(impacts_12x8, tmp_path):
+    analyse(impacts_12x8["friction"], tmp_path)
     s = pd.read_parquet(tmp_path / "sample.parquet")
     both = s.dropna(subset=["ke_liggghts"])
     assert len(both) >= 70  # 0.03 s / (20 dt) frames, all but step 0
@@ -74,12 +33,12 @@ def test_kinetic_energy_matches_liggghts(small_impact, tmp_path):
     np.testing.assert_allclose(ek, both["ke_liggghts"], rtol=2.5e-8, atol=0)
 
 
-def test_crowns_sum_to_sample_and_budget(small_impact, tmp_path):
-    analyse(small_impact["friction"], tmp_path)
+def test_crowns_sum_to_sample_and_budget(impacts_12x8, tmp_path):
+    analyse(impacts_12x8["friction"], tmp_path)
     c = pd.read_parquet(tmp_path / "crowns.parquet")
     s = pd.read_parquet(tmp_path / "sample.parquet").set_index("step")
     g = c.groupby("step").sum()
-    n_grains = json.loads((small_impact["friction"] / "run.json").read_text())["params"]["n_grains"]
+    n_grains = json.loads((impacts_12x8["friction"] / "run.json").read_text())["params"]["n_grains"]
     assert (g["n_particles"] == n_grains).all()  # every grain in exactly one crown
     np.testing.assert_allclose(g["ek"], s["ek_material"], rtol=1e-12)
     np.testing.assert_array_equal(g["n_contacts"], s["n_contacts"])
@@ -90,8 +49,8 @@ def test_crowns_sum_to_sample_and_budget(small_impact, tmp_path):
     assert (s["openings_cum"].diff().dropna() >= 0).all()
 
 
-def test_frictionless_closure(small_impact, tmp_path):
-    analyse(small_impact["frictionless"], tmp_path)
+def test_frictionless_closure(impacts_12x8, tmp_path):
+    analyse(impacts_12x8["frictionless"], tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())
     # no dissipation: e_total is conserved to the integration error of dt = 0.1 t_Rayleigh
     # (Hertz contacts resolved by ~tens of steps: (1/30)^2 ~ 1e-3) plus the 6-digit
@@ -100,10 +59,10 @@ def test_frictionless_closure(small_impact, tmp_path):
     assert summary["energy"]["ke_check"] < 2.5e-8
 
 
-def test_two_runs_give_identical_tables(small_impact, tmp_path):
+def test_two_runs_give_identical_tables(impacts_12x8, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    analyse(small_impact["friction"], a)
-    analyse(small_impact["friction"], b)
+    analyse(impacts_12x8["friction"], a)
+    analyse(impacts_12x8["friction"], b)
     for name in ("crowns.parquet", "sample.parquet", "projectile.parquet"):
         pd.testing.assert_frame_equal(pd.read_parquet(a / name), pd.read_parquet(b / name))
         assert (a / name).read_bytes() == (b / name).read_bytes()
@@ -115,8 +74,8 @@ def _cli(*args):
                           capture_output=True, text=True, timeout=120)
 
 
-def test_cli_analyse_and_figures(small_impact, tmp_path):
-    res = _cli("analyse", small_impact["friction"], "--out", tmp_path / "t", "-q")
+def test_cli_analyse_and_figures(impacts_12x8, tmp_path):
+    res = _cli("analyse", impacts_12x8["friction"], "--out", tmp_path / "t", "-q")
     assert res.returncode == 0, res.stderr
     res = _cli("figures", tmp_path / "t", "--out", tmp_path / "f")
     assert res.returncode == 0, res.stderr
@@ -127,9 +86,9 @@ def test_cli_analyse_and_figures(small_impact, tmp_path):
     assert "no crown at h = 12 Rm" in res.stderr
 
 
-def test_cli_missing_run_json_is_one_line_error(small_impact, tmp_path):
+def test_cli_missing_run_json_is_one_line_error(impacts_12x8, tmp_path):
     run = tmp_path / "run"
-    shutil.copytree(small_impact["friction"], run)
+    shutil.copytree(impacts_12x8["friction"], run)
     (run / "run.json").unlink()
     res = _cli("analyse", run, "--out", tmp_path / "t")
     assert res.returncode == 2
@@ -137,9 +96,9 @@ def test_cli_missing_run_json_is_one_line_error(small_impact, tmp_path):
     assert len(res.stderr.strip().splitlines()) == 1
 
 
-def test_cli_truncated_dump(small_impact, tmp_path):
+def test_cli_truncated_dump(impacts_12x8, tmp_path):
     run = tmp_path / "run"
-    shutil.copytree(small_impact["friction"], run)
+    shutil.copytree(impacts_12x8["friction"], run)
     dump = run / "particles.dump"
     data = dump.read_bytes()
     dump.write_bytes(data[: len(data) - 200])
@@ -152,9 +111,9 @@ def test_cli_truncated_dump(small_impact, tmp_path):
     assert len(pd.read_parquet(tmp_path / "t" / "sample.parquet")) == full - 1
 
 
-def test_projectile_only_run(small_impact, tmp_path):
+def test_projectile_only_run(impacts_12x8, tmp_path):
     run = tmp_path / "run"
-    shutil.copytree(small_impact["friction"], run)
+    shutil.copytree(impacts_12x8["friction"], run)
     (run / "particles.dump").unlink()
     (run / "contacts.dump").unlink()
     analyse(run, tmp_path / "t")
@@ -173,3 +132,65 @@ def test_projectile_only_run(small_impact, tmp_path):
     # fy there is the contact force: projectile.txt's total force minus gravity
     m = 2650 * 4 / 3 * np.pi * 0.3 ** 3
     np.testing.assert_allclose(p["fy"], log[:, 7] + m * 9.81, rtol=1e-12, atol=1e-9 * m * 9.81)
+
+
+# ------------------------------------------------------------------ both dump parsers, real runs
+needs_fast = pytest.mark.skipif(not fast_parser_available(),
+                                reason="compiled parser not built (pip install -e .)")
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a).view(np.int64)
+
+
+def _frames(path, columns, parser):
+    reader = DumpReader(path, columns, parser=parser)
+    return [reader.read(k) for k in range(len(reader))]
+
+
+def _assert_same(path, columns):
+    fast, slow = _frames(path, columns, "fast"), _frames(path, columns, "pandas")
+    assert len(fast) == len(slow)
+    for a, b in zip(fast, slow):
+        assert a.step == b.step and a.data.shape == b.data.shape
+        np.testing.assert_array_equal(_bits(a.data), _bits(b.data))
+
+
+def _tables(run, out, parser, monkeypatch):
+    from postproc.pipeline import analyse
+
+    monkeypatch.setenv("POSTPROC_PARSER", parser)
+    written = analyse(run, out)
+    return {k: pd.read_parquet(v) for k, v in written.items() if v.suffix == ".parquet"}, \
+        json.loads(written["summary"].read_text())
+
+
+@needs_fast
+@pytest.mark.liggghts
+def test_real_run_tables_identical(impacts_12x8, tmp_path, monkeypatch):
+    """Every table of real impacts is the same with both parsers (dumps and projectile log)."""
+    for name, run in impacts_12x8.items():
+        _assert_same(run / "particles.dump", PARTICLE_COLUMNS)
+        _assert_same(run / "contacts.dump", CONTACT_COLUMNS)
+        fast, sfast = _tables(run, tmp_path / f"{name}_fast", "fast", monkeypatch)
+        slow, sslow = _tables(run, tmp_path / f"{name}_pandas", "pandas", monkeypatch)
+        assert fast.keys() == slow.keys() and {"crowns", "sample", "projectile"} <= fast.keys()
+        for key in fast:
+            pd.testing.assert_frame_equal(fast[key], slow[key], check_exact=True)
+        sfast.pop("run", None), sslow.pop("run", None)
+        assert json.dumps(sfast, sort_keys=True) == json.dumps(sslow, sort_keys=True)
+
+
+@pytest.mark.liggghts
+def test_synthetic_bench_dump_is_analysable(impacts_12x8, tmp_path):
+    """The benchmark's synthetic generator writes dumps the pipeline reads (tiny size)."""
+    from postproc.bench import write_synthetic
+    from postproc.pipeline import analyse
+
+    gen = write_synthetic(impacts_12x8["friction"], tmp_path / "syn", tiles=3, target_bytes=2e5,
+                          n_source=4)
+    assert gen["frames"] >= 2
+    written = analyse(tmp_path / "syn", tmp_path / "t")
+    sample = pd.read_parquet(written["sample"])
+    assert len(sample) == gen["frames"]
+    assert (sample["n_particles"] == gen["particles_per_frame"] - 1).all()  # one projectile

@@ -12,7 +12,7 @@ from postproc.io.runinfo import write_run_json
 from postproc.pipeline import analyse
 from postproc.scene import SCENE_DIR, impact_vars, load_scene, table_analyses
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 
 def _run_scene(name: str, deposit: Path, out: Path, **overrides) -> dict:

@@ -1,4 +1,4 @@
-"""VTK time series and pictures of a real small LIGGGHTS impact (conftest ``small_impact``).
+"""VTK time series and pictures of a real small LIGGGHTS impact (conftest ``impact_40x20``).
 
 Every written file is read back twice, with pyvista/VTK and with :func:`read_vtp`, a small
 reader written here from the VTK XML file-format specification (raw appended with zlib blocks,
@@ -29,18 +29,18 @@ from postproc.io.runinfo import write_run_json
 from postproc.pipeline import analyse
 from postproc.vtk import read_pvd, write_vtk
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 PCOL = {c.name: i for i, c in enumerate(PARTICLE_COLUMNS)}
 CCOL = {c.name: i for i, c in enumerate(CONTACT_COLUMNS)}
 
 
 @pytest.fixture(scope="module")
-def run(small_impact: Path, tmp_path_factory: pytest.TempPathFactory) -> dict:
+def run(impact_40x20: Path, tmp_path_factory: pytest.TempPathFactory) -> dict:
     """A private copy of the small impact with run.json, its tables and a stride-1 VTK folder."""
     base = tmp_path_factory.mktemp("vtk")
     run_dir = base / "impact"
-    shutil.copytree(small_impact, run_dir)
+    shutil.copytree(impact_40x20, run_dir)
     if not (run_dir / "run.json").is_file():
         write_run_json(run_dir)
     tables = base / "tables"

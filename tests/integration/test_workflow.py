@@ -1,25 +1,22 @@
-"""Snakemake: both scenes plan without running, the workflow lints, bad input stops early."""
+"""Snakemake, in a temporary copy of the workflow (conftest ``workflow_copy``): both scenes plan
+without running, the workflow lints, bad input stops early, scenes share deposits."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
-from conftest import REPO
+from conftest import snakemake
+from postproc.scene import SCENE_DIR, read_yaml
 
-SNAKEMAKE = [sys.executable, "-m", "snakemake"]
-
-
-def _snakemake(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([*SNAKEMAKE, *args], cwd=REPO, capture_output=True, text=True, timeout=300)
+pytestmark = pytest.mark.slow
 
 
 @pytest.mark.parametrize("scene", ["demo", "paper"])
-def test_dry_run_plans_every_step(scene: str, tmp_path: Path) -> None:
-    proc = _snakemake("-n", "--cores", "2", "--config", f"scenes={scene}", "--forceall")
+def test_dry_run_plans_every_step(scene: str, workflow_copy: Path) -> None:
+    proc = snakemake(workflow_copy, "-n", "--cores", "2", "--config", f"scenes={scene}", "--forceall")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
     for rule in ("deposit", "impact", "analyse", "figures"):
@@ -27,8 +24,8 @@ def test_dry_run_plans_every_step(scene: str, tmp_path: Path) -> None:
     assert f"results/{scene}/impact/run.json" in out
 
 
-def test_sweep_shares_one_deposition() -> None:
-    proc = _snakemake("-n", "--cores", "2", "--forceall", "--configfile", "workflows/config/sweep-speed.yaml")
+def test_sweep_shares_one_deposition(workflow_copy: Path) -> None:
+    proc = snakemake(workflow_copy, "-n", "--cores", "2", "--forceall", "--configfile", "workflows/config/sweep-speed.yaml")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
     table = out[out.index("Job stats"):]
@@ -36,19 +33,38 @@ def test_sweep_shares_one_deposition() -> None:
     assert counts["deposit"] == 1 and counts["impact"] == 3
 
 
-def test_lint_finds_nothing_but_the_missing_conda_environments() -> None:
+def test_lint_finds_nothing_but_the_missing_conda_environments(workflow_copy: Path) -> None:
     # The software environment is the project's own: Debian's LIGGGHTS and the pinned .venv,
     # installed by scripts/setup.sh; no conda or container exists on the target machines, so
     # that one lint is expected. Every other lint (hard-coded paths, env vars, ...) fails here.
-    proc = _snakemake("--lint")
+    proc = snakemake(workflow_copy, "--lint")
     lints = [line.strip() for line in (proc.stdout + proc.stderr).splitlines() if line.strip().startswith("* ")]
     assert lints, "snakemake --lint printed no lint at all: has its output format changed?"
     others = [line for line in lints if "Specify a conda environment or container" not in line]
     assert others == []
 
 
-def test_unknown_scene_is_refused_before_anything_runs() -> None:
-    proc = _snakemake("-n", "--cores", "1", "--config", "scenes=nosuchscene")
+def test_unknown_scene_is_refused_before_anything_runs(workflow_copy: Path) -> None:
+    proc = snakemake(workflow_copy, "-n", "--cores", "1", "--config", "scenes=nosuchscene")
     assert proc.returncode != 0
     assert "workflows/scenes/nosuchscene.yaml: no such scene file; known scenes: demo, paper" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_snakemake_refuses_a_bad_scene_before_any_rule(workflow_copy: Path) -> None:
+    scene = read_yaml(SCENE_DIR / "demo.yaml")
+    scene["impact"]["angle_deg"] = -120.0
+    (workflow_copy / "workflows" / "scenes" / "zz_test_bad.yaml").write_text(yaml.safe_dump(scene))
+    proc = snakemake(workflow_copy, "-n", "--cores", "1", "--config", "scenes=zz_test_bad")
+    assert proc.returncode != 0
+    assert ("Error in the workflow input: workflows/scenes/zz_test_bad.yaml: impact.angle_deg = -120.0: "
+            "must be > -90") in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_projectile_scene_shares_the_demo_deposit(workflow_copy: Path) -> None:
+    proc = snakemake(workflow_copy, "-n", "--cores", "1", "--forceall", "--config", "scenes=projectile")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout + proc.stderr
+    assert "results/demo/deposit/deposit.restart" in out and "results/projectile/deposit" not in out
+    assert "rule figures" not in out

@@ -1,11 +1,10 @@
-"""Accuracy-cost study: metric errors on hand-made tables, config errors, the planned jobs."""
+"""postproc/accuracy.py: metric errors on hand-made tables, config errors, the planned study, the
+report from hand-made runs. (The Snakemake study: integration/test_accuracy_workflow.py.)"""
 
 from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -151,46 +150,6 @@ def test_config_errors_are_one_line(changes, message) -> None:
 def test_missing_section() -> None:
     with pytest.raises(SceneError, match="accuracy: missing; use --configfile"):
         acc.load_study({"scenes": ["demo"]}, "cfg")
-
-
-def _snakemake(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=REPO, capture_output=True,
-                          text=True, timeout=300)
-
-
-def test_dry_run_lists_the_tiny_study_jobs() -> None:
-    proc = _snakemake("-n", "--forceall", "--cores", "2", "accuracy", "--configfile", str(TINY))
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = proc.stdout + proc.stderr
-    table = out[out.index("Job stats"):]
-    counts = {line.split()[0]: int(line.split()[1]) for line in table.splitlines()[2:12]
-              if len(line.split()) == 2 and line.split()[1].isdigit()}
-    assert counts == {"accuracy_deposit": 2, "accuracy_impact": 5, "accuracy_analyse": 5,
-                      "accuracy_manifest": 1, "accuracy_report": 1, "accuracy": 1, "total": 15}
-    for key in ("dt0.05_dump200_g1_40x20", "dt0.1_dump50_g1_40x20", "dt0.1_dump32_g0.1_40x20",
-                "dt0.1_dump100_g1_30x15", "dt0.1_dump100_g1_40x20"):
-        assert f"results/accuracy-tiny/runs/{key}/tables/summary.json" in out
-
-
-def test_bad_study_config_stops_the_workflow_with_one_line(tmp_path: Path) -> None:
-    cfg = tmp_path / "bad.yaml"
-    cfg.write_text(json.dumps(_config(**{"families.dt_fraction": [0.1, 0.9]})))
-    proc = _snakemake("-n", "--cores", "1", "accuracy", "--configfile", str(cfg))
-    assert proc.returncode != 0
-    lines = [line for line in proc.stderr.splitlines() if line.startswith("Error in the workflow input")]
-    assert lines and "accuracy.families.dt_fraction.1 = 0.9: must be <= 0.5" in lines[0], proc.stderr[-2000:]
-
-
-@pytest.mark.liggghts
-def test_tiny_study_end_to_end() -> None:
-    """The real tiny target (about 35 s on 2 cores): every row has errors and costs."""
-    proc = _snakemake("--cores", "2", "accuracy", "--configfile", str(TINY))
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    table = pd.read_csv(REPO / "results" / "accuracy-tiny" / "accuracy.csv")
-    assert len(table) == 8 and table["is_reference"].sum() == 4
-    assert (table[table["is_reference"]]["err_ke_peak"] == 0).all()
-    assert (table["liggghts_s"] > 0).all() and (table["dump_bytes"] > 0).all()
-    assert (REPO / "results" / "accuracy-tiny" / "pareto.png").stat().st_size > 1000
 
 
 def test_report_from_hand_made_runs(tmp_path: Path) -> None:

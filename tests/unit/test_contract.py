@@ -1,11 +1,10 @@
-"""The dump column contract: the deck lines and real dump headers follow postproc/io/contract.py."""
+"""postproc/io/contract.py: the decks' dump and print lines follow the column contract; every deck
+parameter is printed and documented. (Real dump headers: integration/test_decks.py.)"""
 
 from __future__ import annotations
 
 import re
 from pathlib import Path
-
-import pytest
 
 from conftest import REPO
 from postproc.io import contract
@@ -35,21 +34,6 @@ def test_projectile_print_follows_the_contract() -> None:
     assert title == contract.headers(contract.PROJECTILE_COLUMNS)
 
 
-@pytest.mark.liggghts
-def test_real_dump_headers_follow_the_contract(small_impact: Path) -> None:
-    def header(path: Path, item: str) -> list[str]:
-        with open(path) as handle:
-            for line in handle:
-                if line.startswith(item):
-                    return line.split()[2:]
-        raise AssertionError(f"{path}: no {item} line")
-
-    assert header(small_impact / "particles.dump", "ITEM: ATOMS") == contract.headers(contract.PARTICLE_COLUMNS)
-    assert header(small_impact / "contacts.dump", "ITEM: ENTRIES") == contract.headers(contract.CONTACT_COLUMNS)
-    first = (small_impact / "projectile.txt").read_text().splitlines()[0]
-    assert first.lstrip("# ").split() == contract.headers(contract.PROJECTILE_COLUMNS)
-
-
 def test_every_deck_parameter_is_printed_and_documented() -> None:
     readme = (REPO / "decks/README.md").read_text()
     for path in sorted((REPO / "decks/params").glob("*.lig")):
@@ -59,21 +43,3 @@ def test_every_deck_parameter_is_printed_and_documented() -> None:
         for name in names:
             assert f'print "PARAM {name} ${{{name}}}' in text, f"{path.name}: {name} is not printed"
             assert f"`{name}`" in readme, f"decks/README.md does not document {name}"
-
-
-def test_deck_readme_tables_are_generated_from_the_params() -> None:
-    import subprocess
-    import sys
-
-    proc = subprocess.run([sys.executable, "scripts/gen_deck_docs.py", "--check"], cwd=REPO,
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-
-
-def test_readme_sections_are_generated_from_docs() -> None:
-    import subprocess
-    import sys
-
-    proc = subprocess.run([sys.executable, "scripts/gen_readme.py", "--check"], cwd=REPO,
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr

@@ -1,5 +1,6 @@
-"""Scenes: bad input is refused before LIGGGHTS starts, with one line naming file, key, value
-and what is allowed; analyses decide which outputs the deck writes."""
+"""postproc/scene.py: bad input is refused before LIGGGHTS starts, with one line naming file, key,
+value and what is allowed; analyses decide which outputs the deck writes. (Snakemake refusing a
+bad scene: integration/test_workflow.py.)"""
 
 from __future__ import annotations
 
@@ -121,20 +122,6 @@ def test_the_command_line_reports_one_line_without_traceback(tmp_path: Path) -> 
         "([-] mass of the largest over the smallest particle)"]
 
 
-def test_snakemake_refuses_a_bad_scene_before_any_rule(tmp_path: Path) -> None:
-    bad = SCENE_DIR / "zz_test_bad.yaml"
-    bad.write_text(yaml.safe_dump(_set(DEMO, "impact.angle_deg", -120.0)))
-    try:
-        proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "1", "--config",
-                               "scenes=zz_test_bad"], cwd=REPO, capture_output=True, text=True, timeout=300)
-    finally:
-        bad.unlink()
-    assert proc.returncode != 0
-    assert ("Error in the workflow input: workflows/scenes/zz_test_bad.yaml: impact.angle_deg = -120.0: "
-            "must be > -90") in proc.stderr
-    assert "Traceback" not in proc.stderr
-
-
 @pytest.mark.parametrize("analyses,particles,contacts", [
     (["projectile"], 0, 0),
     (["energies", "projectile"], 1, 1),
@@ -144,15 +131,6 @@ def test_outputs_follow_the_analyses(analyses: list[str], particles: int, contac
     scene = _set(DEMO, "analyses", analyses)
     variables = impact_vars(scene)
     assert (variables["DUMP_PARTICLES"], variables["DUMP_CONTACTS"]) == (particles, contacts)
-
-
-def test_projectile_scene_shares_the_demo_deposit() -> None:
-    proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "1", "--forceall",
-                           "--config", "scenes=projectile"], cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    out = proc.stdout + proc.stderr
-    assert "results/demo/deposit/deposit.restart" in out and "results/projectile/deposit" not in out
-    assert "rule figures" not in out
 
 
 def test_scene_analyses_are_the_post_processors() -> None:

@@ -1,0 +1,55 @@
+"""The accuracy-cost study through Snakemake, in a temporary copy of the workflow: the planned
+jobs, a bad study config, and the real tiny study end to end."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import snakemake
+from postproc.scene import read_yaml
+
+pytestmark = pytest.mark.slow
+
+#: the tiny study's config, relative to the workflow copy (the working directory)
+TINY = "workflows/config/accuracy-tiny.yaml"
+
+
+def test_dry_run_lists_the_tiny_study_jobs(workflow_copy: Path) -> None:
+    proc = snakemake(workflow_copy, "-n", "--forceall", "--cores", "2", "accuracy", "--configfile", TINY)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = proc.stdout + proc.stderr
+    table = out[out.index("Job stats"):]
+    counts = {line.split()[0]: int(line.split()[1]) for line in table.splitlines()[2:12]
+              if len(line.split()) == 2 and line.split()[1].isdigit()}
+    assert counts == {"accuracy_deposit": 2, "accuracy_impact": 5, "accuracy_analyse": 5,
+                      "accuracy_manifest": 1, "accuracy_report": 1, "accuracy": 1, "total": 15}
+    for key in ("dt0.05_dump200_g1_40x20", "dt0.1_dump50_g1_40x20", "dt0.1_dump32_g0.1_40x20",
+                "dt0.1_dump100_g1_30x15", "dt0.1_dump100_g1_40x20"):
+        assert f"results/accuracy-tiny/runs/{key}/tables/summary.json" in out
+
+
+def test_bad_study_config_stops_the_workflow_with_one_line(tmp_path: Path, workflow_copy: Path) -> None:
+    cfg = tmp_path / "bad.yaml"
+    config = read_yaml(workflow_copy / TINY)
+    config["accuracy"]["families"]["dt_fraction"] = [0.1, 0.9]
+    cfg.write_text(json.dumps(config))
+    proc = snakemake(workflow_copy, "-n", "--cores", "1", "accuracy", "--configfile", str(cfg))
+    assert proc.returncode != 0
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("Error in the workflow input")]
+    assert lines and "accuracy.families.dt_fraction.1 = 0.9: must be <= 0.5" in lines[0], proc.stderr[-2000:]
+
+
+@pytest.mark.liggghts
+def test_tiny_study_end_to_end(workflow_copy: Path) -> None:
+    """The real tiny target (about 35 s on 2 cores): every row has errors and costs."""
+    proc = snakemake(workflow_copy, "--cores", "2", "accuracy", "--configfile", TINY)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    table = pd.read_csv(workflow_copy / "results" / "accuracy-tiny" / "accuracy.csv")
+    assert len(table) == 8 and table["is_reference"].sum() == 4
+    assert (table[table["is_reference"]]["err_ke_peak"] == 0).all()
+    assert (table["liggghts_s"] > 0).all() and (table["dump_bytes"] > 0).all()
+    assert (workflow_copy / "results" / "accuracy-tiny" / "pareto.png").stat().st_size > 1000
