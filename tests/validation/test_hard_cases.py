@@ -2,8 +2,9 @@
 
 Every bound is derived in a comment from the numerics (time step, dump digits, model); none
 is fitted to pass. Each test records (case, quantity, bound, measured) through the session
-fixture ``hard_cases``, written at session end to results/hard_cases.json;
-``python scripts/gen_hard_cases_table.py`` turns it into docs/hard_cases.md.
+fixture ``hard_cases``, written at session end to the file named by the environment variable
+``HARD_CASES_JSON`` if set (``make docs`` sets results/hard_cases.json), else into a temporary
+folder; ``python scripts/gen_hard_cases_table.py PATH`` turns it into docs/hard_cases.md.
 
 Energy budget with friction: the post-processed total energy Ek + Es exceeds the input by
 ~1.8 % (H4, H5) because LIGGGHTS's incremental tangential spring Ft = kt(delta) xi is not a
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -44,7 +46,7 @@ from postproc.scene import DT_FRACTION_MAX
 from postproc.state import FrameState
 from postproc.walls import Walls
 
-pytestmark = pytest.mark.liggghts
+pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
 G, NU, RHO = 40e9, 0.25, 2650.0
 MAT = Material(youngs=2 * G * (1 + NU), poisson=NU)
@@ -53,13 +55,14 @@ MU = math.tan(math.radians(30.0))
 DUMP6 = 5e-6
 #: the shared small sample: 20 Rm x 12 Rm, about 70 grains deposited, 49 after trimming
 SAMPLE = {"L_RM": 20, "D_RM": 12}
-RESULTS_JSON = REPO / "results" / "hard_cases.json"
+#: environment variable naming the JSON file of the records (unset: a temporary folder)
+RESULTS_ENV = "HARD_CASES_JSON"
 
 
 # ------------------------------------------------------------------ records and fixtures
 @pytest.fixture(scope="session")
-def hard_cases():
-    """``record(case, quantity, bound, measured, ok)``; written to results/hard_cases.json."""
+def hard_cases(tmp_path_factory):
+    """``record(case, quantity, bound, measured, ok)``; written to $HARD_CASES_JSON (or a tmp file)."""
     records: dict[tuple[str, str], dict] = {}
 
     def record(case: str, quantity: str, bound: str, measured: float | str, ok: bool | None = None):
@@ -71,13 +74,15 @@ def hard_cases():
     yield record
     if not records:
         return
+    env = os.environ.get(RESULTS_ENV)
+    results_json = Path(env) if env else tmp_path_factory.mktemp("hard_cases") / "hard_cases.json"
     old = []
-    if RESULTS_JSON.is_file():  # merge, so that running a subset updates only its rows
-        old = [r for r in json.loads(RESULTS_JSON.read_text())
+    if results_json.is_file():  # merge, so that running a subset updates only its rows
+        old = [r for r in json.loads(results_json.read_text())
                if (r["case"], r["quantity"]) not in records]
-    RESULTS_JSON.parent.mkdir(parents=True, exist_ok=True)
+    results_json.parent.mkdir(parents=True, exist_ok=True)
     rows = sorted(old + list(records.values()), key=lambda r: (r["case"], r["quantity"]))
-    RESULTS_JSON.write_text(json.dumps(rows, indent=1) + "\n")
+    results_json.write_text(json.dumps(rows, indent=1) + "\n")
 
 
 def _timed(case, record, deck, out, **variables):
