@@ -1,11 +1,11 @@
 # Two commands do everything on a fresh machine (both idempotent):
 #   make demo   set up, then run the demo scene end to end (results/demo/)
-#   make test   set up, then run the test suite
+#   make test   set up, then run the test suite (make test-fast: the fast tier only)
 SNAKEMAKE := .venv/bin/snakemake
 PYTHON := .venv/bin/python
 CORES ?= 2
 
-.PHONY: setup demo paper test lint bench bench-quick accuracy docs clean
+.PHONY: setup demo paper test test-fast lint bench bench-quick accuracy docs clean
 setup:
 	@bash scripts/setup.sh
 
@@ -17,6 +17,10 @@ paper: setup
 
 test: setup
 	$(PYTHON) -m pytest $(PYTEST_ARGS)
+
+# the fast tier: unit tests on hand-made data, no LIGGGHTS, no Snakemake (under 30 s)
+test-fast: setup
+	$(PYTHON) -m pytest -m "not slow" $(PYTEST_ARGS)
 
 lint: setup
 	$(SNAKEMAKE) --lint
@@ -39,7 +43,8 @@ docs: setup
 		--tables results/paper/tables --width 1200 --height 700
 	$(PYTHON) scripts/paper_docs.py
 	$(PYTHON) scripts/scene_speedup.py
-	$(PYTHON) -m pytest -q tests/test_hard_cases.py && $(PYTHON) scripts/gen_hard_cases_table.py
+	HARD_CASES_JSON=results/hard_cases.json $(PYTHON) -m pytest -q tests/validation/test_hard_cases.py \
+		&& $(PYTHON) scripts/gen_hard_cases_table.py results/hard_cases.json
 	$(PYTHON) scripts/gen_readme.py
 
 clean:
