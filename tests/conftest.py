@@ -70,9 +70,9 @@ def first_frame(path: Path) -> tuple[list[str], np.ndarray]:
     return _frame(path, 1)
 
 
-def provenance(run_dir: Path) -> None:
-    """``postproc provenance run_dir`` (writes run.json), as the workflow does after a run."""
-    subprocess.run([sys.executable, "-m", "postproc", "provenance", str(run_dir)], cwd=REPO,
+def provenance(run_dir: Path, *args: str) -> None:
+    """``postproc provenance run_dir ARGS`` (writes run.json), as the workflow does after a run."""
+    subprocess.run([sys.executable, "-m", "postproc", "provenance", str(run_dir), *args], cwd=REPO,
                    check=True, capture_output=True, timeout=60)
 
 

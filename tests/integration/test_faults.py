@@ -4,6 +4,7 @@ identical tables."""
 
 from __future__ import annotations
 
+import shutil
 import signal
 import subprocess
 import time
@@ -14,7 +15,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from conftest import REPO, SMALL_SAMPLE, run_deck, snakemake
+from conftest import REPO, SMALL_SAMPLE, provenance, run_deck, snakemake
 from postproc.io.checkpoint import checkpoints, last_printed_step, prepare_run_dir
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
@@ -130,7 +131,14 @@ def test_same_scene_and_seed_give_identical_tables(tmp_path: Path) -> None:
         pd.testing.assert_frame_equal(tables[0][name], tables[1][name], check_exact=True)
 
 
-def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_copy: Path) -> None:
+def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_copy: Path,
+                                                                     small_deposit: Path) -> None:
+    # the scene keeps the demo sample, whose deposit the workflow keeps in results/demo/deposit
+    # (the first scene by name with that sample owns it): the shared test deposit is that
+    # sample (same size and seed), so it is put there instead of depositing again
+    deposit = workflow_copy / "results" / "demo" / "deposit"
+    shutil.copytree(small_deposit, deposit)
+    provenance(deposit, "--scene-name", "demo")
     scene = read_yaml(SCENE_DIR / "demo.yaml")
     scene["effects"]["walls"]["sides"] = False  # the grains spread out of the box: lost atoms
     scene["numerics"]["t_end"] = 2.0
@@ -142,3 +150,4 @@ def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_c
     assert proc.returncode != 0
     assert "ERROR" in log and "Lost atoms" in log, log[-2000:]
     assert not (results / "impact" / "run.json").exists()
+    assert "rule deposit" not in proc.stdout + proc.stderr  # the seeded deposit was used
