@@ -1,25 +1,97 @@
-"""The fast paths of issue 7 give the same results as the reference paths (no timing here).
-
-* compiled parser (postproc/io/_fastparse.c) vs the pandas parser: bit-identical frames, the
-  same errors; vs Python's correctly rounded float() on random numbers of every format;
-* compiled vs pure-Python marker scan;
-* tables of a real small impact analysed with each parser: identical;
-* the benchmark's synthetic dumps are read by the pipeline (a tiny one, no timing).
-"""
+"""postproc/io/dump.py: the reader (exact values, truncation, headers, markers, memory) and its two
+parsers (compiled and pandas: bit-identical frames, the same errors, correctly rounded floats)."""
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
-import pandas as pd
 import pytest
 
-from pp_fixtures import _fmt, frame_text, small_impact, write_dump  # noqa: F401
+from handmade import _fmt, frame_text, write_dump
+from postproc.frames import ParticleFrame
 from postproc.io import dump
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpError, DumpReader, fast_parser_available, find_markers
 
+
+def prow(i, x, y=0.0, t=1, r=0.5, m=1.0, vx=0.0):
+    return [i, t, r, m, x, y, vx, 0.0, 0.0, 0.0, 0.0]
+
+
+def crow(i, j, fx, delta, fy=0.0):
+    return [i, j, fx, fy, 0.0, 0.0, 0.0, 0.0, delta]
+
+
+def test_values_are_exact(tmp_path):
+    x = 0.1234567890123456
+    path = write_dump(tmp_path / "p.dump", [(0, [prow(1, x, y=-2.5e-7)])])
+    frame = ParticleFrame.from_raw(DumpReader(path, PARTICLE_COLUMNS).read(0))
+    assert frame.x[0] == x and frame.y[0] == -2.5e-7
+
+
+def _three_frames(tmp_path):
+    text = "".join(frame_text(s, [prow(1, 0.0), prow(2, 1.0)]) for s in (0, 100, 200))
+    return text
+
+
+def test_truncated_last_frame_rows(tmp_path):
+    text = _three_frames(tmp_path)
+    path = tmp_path / "cut.dump"
+    path.write_text(text[: text.rstrip("\n").rfind("\n") + 1])  # drop the very last row
+    with pytest.raises(DumpError) as err:
+        DumpReader(path, PARTICLE_COLUMNS)
+    msg = str(err.value)
+    assert str(path) in msg and "last complete step: 100" in msg and "1 of 2 rows" in msg
+    reader = DumpReader(path, PARTICLE_COLUMNS, allow_truncated=True)
+    assert reader.steps.tolist() == [0, 100]
+    assert len(list(reader)) == 2
+
+
+def test_truncated_mid_header(tmp_path):
+    text = _three_frames(tmp_path)
+    last = text.rfind("ITEM: TIMESTEP")
+    path = tmp_path / "cut.dump"
+    path.write_text(text[: last + len("ITEM: TIMESTEP\n200\nITEM: NUMB")])
+    with pytest.raises(DumpError, match=r"last complete step: 100"):
+        DumpReader(path, PARTICLE_COLUMNS)
+    assert DumpReader(path, PARTICLE_COLUMNS, allow_truncated=True).steps.tolist() == [0, 100]
+
+
+def test_header_mismatch_names_file_and_step(tmp_path):
+    bad = "id type radius mass x y vx vy omegaz v_fwall_y v_fwall_x"
+    path = tmp_path / "p.dump"
+    path.write_text(frame_text(0, [prow(1, 0.0)]) + frame_text(7, [prow(1, 0.0)], header=bad))
+    reader = DumpReader(path, PARTICLE_COLUMNS)
+    reader.read(0)
+    with pytest.raises(DumpError, match=r"p\.dump: step 7: columns"):
+        reader.read(1)
+
+
+def test_short_row_is_an_error(tmp_path):
+    path = tmp_path / "p.dump"
+    text = frame_text(0, [prow(1, 0.0), prow(2, 1.0)])
+    path.write_text(text.replace("\n2 1 0.5 1 1 0 0 0 0 0 0 \n", "\n2 1 0.5 1 1 0 \n"))
+    with pytest.raises(DumpError, match="step 0"):
+        DumpReader(path, PARTICLE_COLUMNS).read(0)
+
+
+def test_markers_across_chunk_edges(tmp_path):
+    text = "".join(frame_text(s, [prow(1, 0.0)]) for s in range(50))
+    path = tmp_path / "p.dump"
+    path.write_text(text)
+    expected = [i for i in range(len(text)) if text.startswith("ITEM: TIMESTEP", i)]
+    for chunk in (7, 13, 14, 15, 64, 1 << 20):
+        assert find_markers(path, chunk=chunk).tolist() == expected
+
+
+def test_memory_is_one_frame(tmp_path):
+    """Iterating yields independent frames; the reader keeps only offsets."""
+    path = write_dump(tmp_path / "p.dump", [(s, [prow(1, float(s))]) for s in range(5)])
+    reader = DumpReader(path, PARTICLE_COLUMNS)
+    assert not hasattr(reader, "_cache")
+    assert [f.data[0, 4] for f in reader] == [0.0, 1.0, 2.0, 3.0, 4.0]
+
+
+# ------------------------------------------------------------------ compiled vs pandas parser
 needs_fast = pytest.mark.skipif(not fast_parser_available(),
                                 reason="compiled parser not built (pip install -e .)")
 
@@ -152,43 +224,3 @@ def test_parser_choice(monkeypatch, tmp_path):
     assert DumpReader(path, PARTICLE_COLUMNS).parser == "pandas"
     with pytest.raises(ValueError, match="not built"):
         DumpReader(path, PARTICLE_COLUMNS, parser="fast")
-
-
-def _tables(run, out, parser, monkeypatch):
-    from postproc.pipeline import analyse
-
-    monkeypatch.setenv("POSTPROC_PARSER", parser)
-    written = analyse(run, out)
-    return {k: pd.read_parquet(v) for k, v in written.items() if v.suffix == ".parquet"}, \
-        json.loads(written["summary"].read_text())
-
-
-@needs_fast
-@pytest.mark.liggghts
-def test_real_run_tables_identical(small_impact, tmp_path, monkeypatch):
-    """Every table of real impacts is the same with both parsers (dumps and projectile log)."""
-    for name, run in small_impact.items():
-        _assert_same(run / "particles.dump", PARTICLE_COLUMNS)
-        _assert_same(run / "contacts.dump", CONTACT_COLUMNS)
-        fast, sfast = _tables(run, tmp_path / f"{name}_fast", "fast", monkeypatch)
-        slow, sslow = _tables(run, tmp_path / f"{name}_pandas", "pandas", monkeypatch)
-        assert fast.keys() == slow.keys() and {"crowns", "sample", "projectile"} <= fast.keys()
-        for key in fast:
-            pd.testing.assert_frame_equal(fast[key], slow[key], check_exact=True)
-        sfast.pop("run", None), sslow.pop("run", None)
-        assert json.dumps(sfast, sort_keys=True) == json.dumps(sslow, sort_keys=True)
-
-
-@pytest.mark.liggghts
-def test_synthetic_bench_dump_is_analysable(small_impact, tmp_path):
-    """The benchmark's synthetic generator writes dumps the pipeline reads (tiny size)."""
-    from postproc.bench import write_synthetic
-    from postproc.pipeline import analyse
-
-    gen = write_synthetic(small_impact["friction"], tmp_path / "syn", tiles=3, target_bytes=2e5,
-                          n_source=4)
-    assert gen["frames"] >= 2
-    written = analyse(tmp_path / "syn", tmp_path / "t")
-    sample = pd.read_parquet(written["sample"])
-    assert len(sample) == gen["frames"]
-    assert (sample["n_particles"] == gen["particles_per_frame"] - 1).all()  # one projectile
