@@ -4,6 +4,7 @@ A scene (``workflows/scenes/NAME.yaml``) holds every physical and numerical choi
 impact study. It is an *overlay*: its keys are merged, section by section, over its base scene
 (``base: NAME``, default ``_base``: ``_base.yaml`` of the same folder holds every default), so
 a scene states only what it changes. Files whose name starts with ``_`` are bases, not scenes.
+A scene file in a folder without ``_base.yaml`` and without a ``base:`` key stands alone.
 
 This module is used by the Snakemake workflow (``workflows/rules/common.smk``) and by
 ``postproc validate``, so that bad input gets the same one-line message from both, before
@@ -279,9 +280,10 @@ def resolve_scene(path: Path, _chain: tuple[Path, ...] = ()) -> dict[str, Any]:
         data = {}
     if not isinstance(data, dict):
         raise SceneError(f"{source}: a scene is a mapping of keys, got a {type(data).__name__}")
+    explicit = "base" in data
     base_name = data.pop("base", None if path.stem == DEFAULT_BASE else DEFAULT_BASE)
-    if base_name is None:
-        return data
+    if base_name is None or (not explicit and not (path.parent / f"{DEFAULT_BASE}.yaml").is_file()):
+        return data  # the base itself, or a stand-alone scene (no _base.yaml beside it)
     if not isinstance(base_name, str) or not SCENE_NAME.fullmatch(base_name.lstrip("_")):
         raise _error(source, "base", base_name, "must name a scene file of the same folder "
                      "(letters, digits, _ and -)")
@@ -300,7 +302,7 @@ def load_scene(path: Path) -> dict[str, Any]:
     source = _display(path)
     if not path.is_file():
         known = ", ".join(list_scenes(path.parent)) or "none"
-        raise SceneError(f"{source}: no such scene file; known scenes in {_display(path.parent)}: {known}")
+        raise SceneError(f"{source}: no such scene file; known scenes: {known}")
     scene = resolve_scene(path)
     validate_against_schema(scene, "scene", source)
     check_semantics(scene, source)

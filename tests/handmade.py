@@ -12,7 +12,8 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
-from postproc.analysis.base import Runner, RunContext
+from postproc.analysis.base import Runner
+from postproc.run import Run
 from postproc.frames import ContactFrame, ParticleFrame
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
@@ -72,10 +73,11 @@ def contacts(step, rows):
 
 
 def run(frames, crowns, analyses, impact_step=0, g=0.0):
-    states = [FrameState(p, c, crowns, MAT, Walls.none()) for p, c in frames]
-    ctx = RunContext({}, 1.0, crowns, MAT, Walls.none(), crowns.centre, impact_step, states[0],
-                     None, g)
-    return Runner(analyses).run(states, ctx)
+    """One Runner pass of ``analyses`` over hand-made frames (dt = 1 s)."""
+    params = {"GRAVITY": 1, "G_ACC": g} if g else {}
+    ctx = Run.from_frames(frames, params, 1.0, crowns=crowns, impact_step=impact_step,
+                          material=MAT, walls=Walls.none())
+    return Runner(analyses).run(ctx.frames(), ctx)
 
 
 # Five grains on the x axis, r = 0.625, centres 0.5 .. 4.5 (+ shift), so delta = 0.25 and

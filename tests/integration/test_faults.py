@@ -22,7 +22,9 @@ from postproc.io.dump import DumpReader
 from postproc.io.runinfo import write_run_json
 from postproc.liggghts import liggghts_argv, var_argv
 from postproc.pipeline import analyse
-from postproc.scene import SCENE_DIR, read_yaml
+from postproc.scene import load_scene
+
+SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
@@ -35,19 +37,23 @@ def _command(out: Path, extra: list[str]) -> list[str]:
     return argv + extra + var_argv(IMPACT_ARGS)
 
 
+#: The deck files of an impact run, as the workflow's impact rule passes them.
+DECKS = sorted((REPO / "decks").rglob("*.lig"))
+
+
 def _key() -> str:
     return " ".join(f"-var {k} {v}" for k, v in IMPACT_ARGS.items())
 
 
 def _run_to_end(out: Path, restart: Path) -> None:
-    extra = prepare_run_dir(out, restart, _key())
+    extra = prepare_run_dir(out, restart, _key(), DECKS)
     subprocess.run(_command(out, extra), cwd=REPO, check=True, capture_output=True)
     write_run_json(out)
 
 
 def _run_and_kill(out: Path, restart: Path) -> int:
     """Start a fresh run and SIGKILL it once a checkpoint is known complete; return its step."""
-    extra = prepare_run_dir(out, restart, _key())
+    extra = prepare_run_dir(out, restart, _key(), DECKS)
     proc = subprocess.Popen(_command(out, extra), cwd=REPO, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
@@ -72,7 +78,7 @@ def test_killed_run_resumes_without_mixing_frames(small_deposit: Path, tmp_path:
     _run_to_end(whole, restart)
     _run_and_kill(killed, restart)
     assert not (killed / "run.json").exists()
-    resume_args = prepare_run_dir(killed, restart, _key())
+    resume_args = prepare_run_dir(killed, restart, _key(), DECKS)
     assert resume_args[:4] == ["-var", "RESUME", "1", "-var"]
     resumed_at = int(Path(resume_args[-1]).name.split(".")[1])
     subprocess.run(_command(killed, resume_args), cwd=REPO, check=True, capture_output=True)
@@ -111,7 +117,7 @@ def test_killed_run_resumes_without_mixing_frames(small_deposit: Path, tmp_path:
 def test_changed_arguments_never_resume_an_old_run(small_deposit: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     _run_and_kill(out, small_deposit / "deposit.restart")
-    args = prepare_run_dir(out, small_deposit / "deposit.restart", _key() + " -var V 30")
+    args = prepare_run_dir(out, small_deposit / "deposit.restart", _key() + " -var V 30", DECKS)
     assert args == ["-var", "DEPOSIT", str(small_deposit / "deposit.restart")]
     assert not checkpoints(out) and not (out / "particles.dump").exists()
 
@@ -139,7 +145,7 @@ def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_c
     deposit = workflow_copy / "results" / "demo" / "deposit"
     shutil.copytree(small_deposit, deposit)
     provenance(deposit, "--scene-name", "demo")
-    scene = read_yaml(SCENE_DIR / "demo.yaml")
+    scene = load_scene(SCENE_DIR / "demo.yaml")
     scene["effects"]["walls"]["sides"] = False  # the grains spread out of the box: lost atoms
     scene["numerics"]["t_end"] = 2.0
     (workflow_copy / "workflows" / "scenes" / "zz_test_fail.yaml").write_text(yaml.safe_dump(scene))

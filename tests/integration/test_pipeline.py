@@ -184,8 +184,10 @@ def test_real_run_tables_identical(impacts_12x8, tmp_path, monkeypatch):
 @pytest.mark.liggghts
 def test_synthetic_bench_dump_is_analysable(impacts_12x8, tmp_path):
     """The benchmark's synthetic generator writes dumps the pipeline reads (tiny size)."""
-    from postproc.bench import write_synthetic
     from postproc.pipeline import analyse
+
+    sys.path.insert(0, str(REPO))  # the benchmarks are a development tool of the repository
+    from benchmarks.synthetic import write_synthetic
 
     gen = write_synthetic(impacts_12x8["friction"], tmp_path / "syn", tiles=3, target_bytes=2e5,
                           n_source=4)

@@ -10,7 +10,9 @@ import pytest
 from conftest import run_deck
 from postproc.io.runinfo import write_run_json
 from postproc.pipeline import analyse
-from postproc.scene import SCENE_DIR, impact_vars, load_scene, table_analyses
+from postproc.scene import impact_vars, load_scene, table_analyses
+
+SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 

@@ -363,12 +363,12 @@ def test_render_makes_non_blank_snapshots_and_a_gif(run, tmp_path):
 
 
 def test_default_ke_peak_time_from_frames_equals_the_tables(run):
-    from postproc.pipeline import open_run
     from postproc.render import ke_peak_time_from_frames, ke_peak_time_from_tables
+    from postproc.run import Run
 
-    ctx, preader, _ = open_run(run["run_dir"])
-    t = ke_peak_time_from_frames(ctx, preader)
+    opened = Run.open(run["run_dir"])
+    t = ke_peak_time_from_frames(opened)
     assert t == ke_peak_time_from_tables(run["tables"])
     summary = json.loads((run["tables"] / "summary.json").read_text())
     assert t == summary["crowns"][1]["ke_peak_time"]
-    assert 0.0 < t < float(preader.steps[-1] * run["dt"])  # during the impact, not the release
+    assert 0.0 < t < float(opened.steps[-1] * run["dt"])  # during the impact, not the release

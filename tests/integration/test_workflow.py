@@ -9,7 +9,9 @@ import pytest
 import yaml
 
 from conftest import snakemake
-from postproc.scene import SCENE_DIR, read_yaml
+from postproc.scene import load_scene
+
+SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 
 pytestmark = pytest.mark.slow
 
@@ -52,7 +54,7 @@ def test_unknown_scene_is_refused_before_anything_runs(workflow_copy: Path) -> N
 
 
 def test_snakemake_refuses_a_bad_scene_before_any_rule(workflow_copy: Path) -> None:
-    scene = read_yaml(SCENE_DIR / "demo.yaml")
+    scene = load_scene(SCENE_DIR / "demo.yaml")
     scene["impact"]["angle_deg"] = -120.0
     (workflow_copy / "workflows" / "scenes" / "zz_test_bad.yaml").write_text(yaml.safe_dump(scene))
     proc = snakemake(workflow_copy, "-n", "--cores", "1", "--config", "scenes=zz_test_bad")

@@ -1,10 +1,11 @@
-"""postproc/accuracy.py: metric errors on hand-made tables, config errors, the planned study, the
+"""workflows/scripts/accuracy_*.py: metric errors on hand-made tables, config errors, the planned study, the
 report from hand-made runs. (The Snakemake study: integration/test_accuracy_workflow.py.)"""
 
 from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import pandas as pd

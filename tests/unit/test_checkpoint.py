@@ -58,10 +58,13 @@ def test_truncate_print_after(tmp_path):
 
 def test_prepare_run_dir_resumes_from_the_latest_complete_checkpoint(tmp_path):
     run, restart = tmp_path / "run", tmp_path / "deposit.restart"
+    deck = tmp_path / "impact.lig"
+    deck.write_text("run 100\n")
+    decks = [deck]
     # a fresh start clears earlier outputs and records the key
     run.mkdir()
     (run / "final.dump").write_text("old")
-    assert prepare_run_dir(run, restart, "-var V 20") == ["-var", "DEPOSIT", str(restart)]
+    assert prepare_run_dir(run, restart, "-var V 20", decks) == ["-var", "DEPOSIT", str(restart)]
     assert not (run / "final.dump").exists() and (run / "resume.key").is_file()
     # killed after printing step 300: checkpoints 100 and 200 are complete, 300 is not
     # (complete once a later step is printed)
@@ -71,11 +74,25 @@ def test_prepare_run_dir_resumes_from_the_latest_complete_checkpoint(tmp_path):
     (run / "projectile.txt").write_text(PRINT)
     for s in (100, 200, 300):
         (run / f"checkpoint.{s}.restart").write_text("")
-    args = prepare_run_dir(run, restart, "-var  V 20")  # same arguments (spacing aside)
+    args = prepare_run_dir(run, restart, "-var  V 20", decks)  # same arguments (spacing aside)
     assert args == ["-var", "RESUME", "1", "-var", "DEPOSIT", str(run / "checkpoint.200.restart")]
     assert list(checkpoints(run)) == [100, 200]  # the later one is removed
     assert (run / "particles.dump").read_text() == frames[0] + frames[1]  # 200 is written again
     assert (run / "projectile.txt").read_text() == "# step x y\n0 0.0 1.0\n100 0.0 0.9\n200 0.0 0.8\n"
     # other arguments: never resumed, everything cleared
-    assert prepare_run_dir(run, restart, "-var V 30") == ["-var", "DEPOSIT", str(restart)]
+    assert prepare_run_dir(run, restart, "-var V 30", decks) == ["-var", "DEPOSIT", str(restart)]
     assert checkpoints(run) == {} and not (run / "particles.dump").exists()
+
+
+def test_an_edited_deck_is_never_resumed(tmp_path):
+    run, restart = tmp_path / "run", tmp_path / "deposit.restart"
+    deck = tmp_path / "impact.lig"
+    deck.write_text("run 100\n")
+    assert prepare_run_dir(run, restart, "-var V 20", [deck]) == ["-var", "DEPOSIT", str(restart)]
+    for name in ("particles.dump", "contacts.dump"):
+        (run / name).write_text("".join(frame_text(s, [ROW]) for s in (0, 100, 200, 300)))
+    (run / "projectile.txt").write_text(PRINT)
+    (run / "checkpoint.100.restart").write_text("")
+    deck.write_text("run 200\n")  # the deck that runs now is not the one that wrote the checkpoint
+    assert prepare_run_dir(run, restart, "-var V 20", [deck]) == ["-var", "DEPOSIT", str(restart)]
+    assert checkpoints(run) == {}

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from handmade import write_dump
-from postproc.frames import ContactFrame, ParticleFrame, iter_frames, pair_keys
+from postproc.frames import ContactFrame, ParticleFrame, pair_keys
+from postproc.run import DumpSource
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
 
@@ -42,7 +43,7 @@ def test_empty_contact_frame_and_pairing(tmp_path):
     c = write_dump(tmp_path / "c.dump", [(0, []), (5, [crow(2, 1, -3.0, 0.1)])], kind="entries")
     creader = DumpReader(c, CONTACT_COLUMNS)
     assert creader.read(0).data.shape == (0, len(CONTACT_COLUMNS))
-    pairs = list(iter_frames(DumpReader(p, PARTICLE_COLUMNS), creader))
+    pairs = list(DumpSource(DumpReader(p, PARTICLE_COLUMNS), creader).pairs())
     assert [pf.step for pf, _ in pairs] == [0, 5]
     assert len(pairs[0][1]) == 0 and len(pairs[1][1]) == 1
 

@@ -13,10 +13,12 @@ import pytest
 import yaml
 
 from conftest import REPO
-from postproc.scene import (DT_FRACTION_MAX, SCENE_DIR, SceneError, expand_runs, impact_vars,
+from postproc.scene import (DT_FRACTION_MAX, SceneError, expand_runs, impact_vars,
                             load_scene, read_yaml)
 
-DEMO = read_yaml(SCENE_DIR / "demo.yaml")
+SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
+
+DEMO = load_scene(SCENE_DIR / "demo.yaml")
 
 
 def _write(tmp_path: Path, scene: dict, name: str = "bad.yaml") -> Path:
@@ -98,18 +100,23 @@ def test_relations_between_effects_and_analyses_are_checked(tmp_path: Path) -> N
 
 
 def test_yaml_exponent_without_sign_is_a_number(tmp_path: Path) -> None:
+    base = (SCENE_DIR / "_base.yaml").read_text()
+    assert "4.0e10" in base
+    (tmp_path / "_base.yaml").write_text(base.replace("4.0e10", "4e10"))
     path = tmp_path / "g.yaml"
-    path.write_text((SCENE_DIR / "demo.yaml").read_text().replace("4.0e+10", "4e10").replace("4.0e10", "4e10"))
-    assert load_scene(path)["sample"]["material"]["shear_modulus"] == 4e10
+    path.write_text("sample: {material: {poisson_ratio: 2.5e-1}}\n")
+    scene = load_scene(path)
+    assert scene["sample"]["material"]["shear_modulus"] == 4e10
+    assert scene["sample"]["material"]["poisson_ratio"] == 0.25
 
 
 def test_bad_sweep_key_names_the_config() -> None:
     cfg = {"scenes": ["demo"], "sweeps": {"demo": {"impact.velocity": [10.0]}}}
     with pytest.raises(SceneError, match=r"^cfg.yaml: sweeps.demo: impact.velocity = 10.0: sweep key must name"):
-        expand_runs(cfg, "cfg.yaml")
+        expand_runs(cfg, "cfg.yaml", SCENE_DIR)
     cfg = {"scenes": ["demo"], "sweeps": {"demo": {"numerics.dt_fraction": [0.1, 0.9]}}}
     with pytest.raises(SceneError, match=r"\(dt_fraction=0.9\): numerics.dt_fraction = 0.9: must be <= 0.5"):
-        expand_runs(cfg, "cfg.yaml")
+        expand_runs(cfg, "cfg.yaml", SCENE_DIR)
 
 
 def test_the_command_line_reports_one_line_without_traceback(tmp_path: Path) -> None:
@@ -134,9 +141,11 @@ def test_outputs_follow_the_analyses(analyses: list[str], particles: int, contac
 
 
 def test_scene_analyses_are_the_post_processors() -> None:
-    from postproc.pipeline import ANALYSES
-    from postproc.scene import ANALYSIS_NEEDS, TABLE_ANALYSES
+    from postproc.analysis.base import PRODUCTS, REGISTRY
+    from postproc.cli import build_parser
+    from postproc.scene import analysis_names
 
-    # the scene module stays light (the Snakefile imports it): its names must match
-    assert TABLE_ANALYSES == tuple(ANALYSES)
-    assert set(ANALYSIS_NEEDS) == set(ANALYSES) | {"vtk"}
+    # one registry: the scene's names, the command line's default list
+    assert analysis_names() == [*REGISTRY, *PRODUCTS]
+    args = build_parser().parse_args(["analyse", "run", "--out", "t"])
+    assert args.analyses.split(",") == list(REGISTRY)

@@ -10,8 +10,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from postproc.tables import (COLUMN_DOCS, INT_COLUMNS, crowns_table, projectile_table, read_table,
-                             sample_table, write_json, write_parquet)
+from postproc.tables import (column_docs, crowns_table, projectile_table, read_table, sample_table,
+                             write_json, write_parquet)
 
 
 def test_column_docs_are_stored_in_the_parquet_metadata(tmp_path):
@@ -24,7 +24,7 @@ def test_column_docs_are_stored_in_the_parquet_metadata(tmp_path):
     assert meta[b"postproc.table"] == b"sample"
     docs = json.loads(meta[b"postproc.columns"])
     assert list(docs) == sorted(["step", "time", "ek_material", "n_particles"])
-    assert docs["ek_material"] == {"unit": "J", "meaning": COLUMN_DOCS["sample"]["ek_material"][1]}
+    assert docs["ek_material"] == {"unit": "J", "meaning": column_docs("sample")["ek_material"].meaning}
     assert docs["time"] == {"unit": "s", "meaning": "step * dt"}
     assert json.loads(meta[b"postproc.run"]) == {"run": "hand-made"}
     assert b"pandas" not in meta
@@ -51,10 +51,11 @@ def test_int_columns_and_documented_order():
     assert df["n_strong"].dtype == np.float64
     assert df["ek_material"].dtype == np.float64
     assert df["time"].tolist() == [0.0, 2.5]  # 5 x 0.5
-    # columns follow COLUMN_DOCS, not the input order
-    order = [c for c in COLUMN_DOCS["sample"] if c in df.columns]
+    # columns follow the declarations, not the input order
+    order = [c for c in column_docs("sample") if c in df.columns]
     assert list(df.columns) == order
-    assert {"step", "n_contacts", "n_strong", "openings_cum"} <= INT_COLUMNS
+    ints = {name for name, c in column_docs("sample").items() if c.dtype == "int64"}
+    assert {"step", "n_contacts", "n_strong", "openings_cum"} <= ints
 
 
 def test_crowns_table_is_one_row_per_step_and_crown():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import run_deck
-from postproc.frames import iter_frames
+from postproc.run import DumpSource
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
@@ -80,7 +80,7 @@ def _two_sphere_energies(folder):
     cr = DumpReader(folder / "contacts.dump", CONTACT_COLUMNS)
     crowns = Crowns(ImpactPoint(0.0, 0.0, None, "test"), 1.0, 1)
     total, es, hertz = [], [], []
-    for p, c in iter_frames(pr, cr):
+    for p, c in DumpSource(pr, cr).pairs():
         s = FrameState(p, c, crowns, MAT, Walls.none())
         tr, rot = s.ek_parts
         en, et = s.contact_energy
