@@ -2,21 +2,19 @@
 
 :class:`ParticleFrame` rows are sorted by id; :class:`ContactFrame` rows keep dump order and
 carry unordered int64 pair keys ``min(id1, id2) << 32 | max(id1, id2)`` (ids < 2**31), so a
-contact is the same key whichever particle LIGGGHTS lists first.
+contact is the same key whichever particle LIGGGHTS lists first. Frames are paired by step in
+one place: :class:`postproc.run.DumpSource`.
 """
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
-from typing import Iterator
 
 import numpy as np
 
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS, PARTICLE_TYPE_PROJECTILE
-from postproc.io.dump import DumpError, DumpReader, RawFrame
+from postproc.io.dump import DumpError, RawFrame
 
-log = logging.getLogger(__name__)
 
 _ID_LIMIT = 1 << 31
 
@@ -171,36 +169,3 @@ class ContactFrame:
         """The rows with ``delta > 0`` (actual contacts)."""
         mask = self.delta > 0.0
         return ContactFrame(self.step, *(getattr(self, c.name)[mask] for c in CONTACT_COLUMNS))
-
-
-def iter_frames(particles: DumpReader, contacts: DumpReader | None
-                ) -> Iterator[tuple[ParticleFrame, ContactFrame | None]]:
-    """Pair particle and contact frames by step, parsing each frame once.
-
-    Particle frames drive the iteration; a particle step without a contact frame yields
-    ``None`` for contacts (logged once); contact frames at other steps are skipped.
-
-    Yields
-    ------
-    (ParticleFrame, ContactFrame or None)
-    """
-    contact_index = {} if contacts is None else {int(s): k for k, s in enumerate(contacts.steps)}
-    warned = False
-    for k in range(len(particles)):
-        pframe = ParticleFrame.from_raw(particles.read(k))
-        cframe = None
-        if contacts is not None:
-            j = contact_index.get(pframe.step)
-            if j is None:
-                if not warned:
-                    log.warning("%s has no frame at step %d (and maybe others): contacts "
-                                "missing there", contacts.path, pframe.step)
-                    warned = True
-            else:
-                cframe = ContactFrame.from_raw(contacts.read(j))
-        yield pframe, cframe
-
-
-def common_steps(particles: DumpReader, contacts: DumpReader | None) -> np.ndarray:
-    """Steps of the particle dump (the frames :func:`iter_frames` yields), int64."""
-    return particles.steps.copy()

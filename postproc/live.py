@@ -30,6 +30,7 @@ from __future__ import annotations
 import ctypes
 import logging
 import multiprocessing
+import os
 import pickle
 import re
 import time
@@ -364,7 +365,8 @@ def _deck_args(variables: Sequence[str]) -> dict[str, str]:
 
 
 def _live_child(deck: str, deck_vars: dict[str, str], tables_dir: str, analyses: list[str],
-                table_every: int, crown_width_rm: float | None, extra: dict[str, Any]) -> None:
+                table_every: int, crown_width_rm: float | None, extra: dict[str, Any],
+                screen_fd: int | None = None) -> None:
     """Body of the child process: set-up, stepping with analyses, tables, run.json."""
     from postproc.analysis.base import Runner, build
     from postproc.io.runinfo import parse_params, write_run_json
@@ -373,7 +375,13 @@ def _live_child(deck: str, deck_vars: dict[str, str], tables_dir: str, analyses:
 
     out = Path(deck_vars["OUT"])
     resume = deck_vars.get("RESUME", "0") == "1"
-    argv = ["-echo", "none", "-log", "none", "-screen", "none"]
+    if screen_fd is not None:
+        # LIGGGHTS's screen is this process's stdout: the parent's pipe, unbuffered, since an
+        # error ends the process through MPI_Abort without flushing stdio
+        os.dup2(screen_fd, 1)
+        libc = ctypes.CDLL(None)
+        libc.setvbuf(ctypes.c_void_p.in_dll(libc, "stdout"), None, 2, 0)  # _IONBF
+    argv = ["-echo", "none", "-log", "none"]
     for name, value in {**deck_vars, "LIVE": "1"}.items():
         argv += ["-var", name, value]
     t_start = time.perf_counter()
@@ -455,13 +463,44 @@ def run_live(deck: str, deck_args: Sequence[str], tables_dir: Path, analyses: Se
     out = Path(deck_vars["OUT"])
     out.mkdir(parents=True, exist_ok=True)
     ctx = multiprocessing.get_context("fork")
+    read_fd, write_fd = os.pipe()
     child = ctx.Process(target=_live_child, args=(deck, deck_vars, str(tables_dir), list(analyses),
-                                                  int(table_every), crown_width_rm, extra or {}))
+                                                  int(table_every), crown_width_rm, extra or {},
+                                                  write_fd))
     child.start()
+    os.close(write_fd)
+    screen = ScreenFilter(read_fd)
+    screen.pump()  # until the child closes its end (it exits)
     child.join()
     if child.exitcode != 0:
-        raise LiveError(f"LIGGGHTS or the live analyses failed (exit {child.exitcode}): "
-                        f"{liggghts_error(out)}")
+        error = screen.error or liggghts_error(out)
+        raise LiveError(f"LIGGGHTS or the live analyses failed (exit {child.exitcode}): {error}")
+
+
+class ScreenFilter:
+    """LIGGGHTS's screen output of a live run, passed on without the per-step lines.
+
+    Every ``run 1`` prints a thermo header, a thermo line or two and a ``Loop time`` line; the
+    rest (banner, set-up messages, warnings, errors) is copied to this process's stdout, the
+    rule's log. The first line with ``ERROR`` is kept for the error message.
+    """
+
+    _NOISE = re.compile(r"^\s*(Step\s+Atoms\s*|\d+\s+\d+\s*|Loop time of .* for 1 steps .*|)$")
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+        self.error: str | None = None
+
+    def pump(self) -> None:
+        import sys
+
+        with os.fdopen(self.fd, "r", errors="replace") as stream:
+            for line in stream:
+                if self.error is None and "ERROR" in line:
+                    self.error = line.strip()
+                if not self._NOISE.match(line):
+                    sys.stdout.write(line)
+        sys.stdout.flush()
 
 
 def liggghts_error(out: Path) -> str:

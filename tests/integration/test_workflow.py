@@ -35,15 +35,12 @@ def test_sweep_shares_one_deposition(workflow_copy: Path) -> None:
     assert counts["deposit"] == 1 and counts["impact"] == 3
 
 
-def test_lint_finds_nothing_but_the_missing_conda_environments(workflow_copy: Path) -> None:
-    # The software environment is the project's own: Debian's LIGGGHTS and the pinned .venv,
-    # installed by scripts/setup.sh; no conda or container exists on the target machines, so
-    # that one lint is expected. Every other lint (hard-coded paths, env vars, ...) fails here.
+def test_lint_is_clean(workflow_copy: Path) -> None:
+    # every rule has a log and an environment file (workflows/envs/), no hard-coded paths
     proc = snakemake(workflow_copy, "--lint")
     lints = [line.strip() for line in (proc.stdout + proc.stderr).splitlines() if line.strip().startswith("* ")]
-    assert lints, "snakemake --lint printed no lint at all: has its output format changed?"
-    others = [line for line in lints if "Specify a conda environment or container" not in line]
-    assert others == []
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert lints == []
 
 
 def test_unknown_scene_is_refused_before_anything_runs(workflow_copy: Path) -> None:

@@ -35,14 +35,14 @@ import yaml
 
 from conftest import REPO, run_deck
 from postproc.analysis.energies import kinetic_energy_total, strain_energy_total
-from postproc.frames import iter_frames
+from postproc.run import DumpSource
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
 from postproc.io.runinfo import parse_params, write_run_json
 from postproc.material import Material, kinetic_energy
 from postproc.pipeline import analyse
-from postproc.scene import DT_FRACTION_MAX
+from postproc.scene import DT_FRACTION_MAX, load_scene
 from postproc.state import FrameState
 from postproc.walls import Walls
 
@@ -437,8 +437,8 @@ def _overlaps(run: Path, e_input: float) -> dict[str, float]:
     walls = Walls.from_params(params)
     crowns = Crowns(ImpactPoint(0.0, 0.0, None, "test"), 1e3, 1)
     worst = {"delta_over_r": 0.0, "delta_over_bound": 0.0, "finite": 1.0}
-    for p, c in iter_frames(DumpReader(run / "particles.dump", PARTICLE_COLUMNS),
-                            DumpReader(run / "contacts.dump", CONTACT_COLUMNS)):
+    for p, c in DumpSource(DumpReader(run / "particles.dump", PARTICLE_COLUMNS),
+                           DumpReader(run / "contacts.dump", CONTACT_COLUMNS)).pairs():
         if not all(np.isfinite(getattr(p, k)).all() for k in ("x", "y", "vx", "vy", "omegaz")):
             worst["finite"] = 0.0
             continue
@@ -553,7 +553,7 @@ def _cli(*args) -> subprocess.CompletedProcess:
 
 
 def test_h7_scene_above_the_stability_limit_is_refused(tmp_path, hard_cases):
-    scene = yaml.safe_load((REPO / "workflows" / "scenes" / "demo.yaml").read_text())
+    scene = load_scene(REPO / "workflows" / "scenes" / "demo.yaml")  # the full scene
     scene["numerics"]["dt_fraction"] = 3.0
     path = tmp_path / "too_big_dt.yaml"
     path.write_text(yaml.safe_dump(scene))
@@ -606,8 +606,8 @@ def test_h8_settled_sample_stays_at_rest(deposit, tmp_path, hard_cases):
     g = float(params["G_ACC"])
     ek, es, ep, y0 = [], [], [], None
     n = 0
-    for p, c in iter_frames(DumpReader(out / "particles.dump", PARTICLE_COLUMNS),
-                            DumpReader(out / "contacts.dump", CONTACT_COLUMNS)):
+    for p, c in DumpSource(DumpReader(out / "particles.dump", PARTICLE_COLUMNS),
+                           DumpReader(out / "contacts.dump", CONTACT_COLUMNS)).pairs():
         s = FrameState(p, c, crowns, MAT, walls)
         y0 = p.y.copy() if y0 is None else y0
         n = len(p)
