@@ -63,7 +63,7 @@ def _cmd_live(args: argparse.Namespace) -> int:
     deck_args = [a for a in args.deck_args if a != "--"]
     extra = {"scene_name": args.scene_name} if args.scene_name else {}
     run_live(args.deck, deck_args, Path(args.tables), names, args.table_every, args.crown_width_rm,
-             extra)
+             extra, workers=args.workers)
     log.info("live run done: tables in %s", args.tables)
     return 0
 
@@ -201,6 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "accumulated at every step)")
     liv.add_argument("--crown-width-rm", type=float, default=None, help="crown width in Rm (6)")
     liv.add_argument("--scene-name", help="scene name to record in run.json")
+    liv.add_argument("--workers", type=int, choices=(1, 2), default=2,
+                     help="2: LIGGGHTS and the analyses in two processes, side by side on two "
+                          "cores (default); 1: one process, taking turns")
     liv.add_argument("deck_args", nargs=argparse.REMAINDER,
                      help="-- -var OUT FOLDER -var NAME VALUE ... (the deck's variables)")
     liv.set_defaults(func=_cmd_live)
