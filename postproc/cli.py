@@ -84,7 +84,7 @@ def _cmd_checkpoint(args: argparse.Namespace) -> int:
     if not decks:
         raise FileNotFoundError("no deck files: pass --decks FILE... (or run from the project root, "
                                 "where decks/ is)")
-    deck_args = prepare_run_dir(Path(args.run_dir), Path(args.fallback), args.key, decks)
+    deck_args = prepare_run_dir(Path(args.run_dir), Path(args.fallback), args.key, decks, args.live)
     print(" ".join(deck_args))
     return 0
 
@@ -219,6 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
     ckp.add_argument("--fallback", required=True, help="deposit restart for a fresh start")
     ckp.add_argument("--key", default="", help="the other deck arguments, as one word: --key='-var A 1 ...'; "
                                                "a resume needs the same")
+    ckp.add_argument("--live", action="store_true",
+                     help="a live run: resume only where the analysis state was saved too")
     ckp.add_argument("--decks", nargs="+", help="the deck files of the run; a resume needs them "
                                                 "unchanged (default: every .lig under ./decks)")
     ckp.set_defaults(func=_cmd_checkpoint)

@@ -255,6 +255,10 @@ def check_semantics(scene: dict[str, Any], source: str) -> None:
             if needed not in scene["analyses"]:
                 raise _error(source, "analyses", scene["analyses"],
                              f"'{name}' needs '{needed}' in the same list")
+    if num["mode"] == "files" and num["table_every"] % num["dump_every"]:
+        raise _error(source, "numerics.table_every", num["table_every"],
+                     f"must be a multiple of numerics.dump_every = {num['dump_every']} in the files "
+                     "mode (table rows are dump frames)")
     if num["end_on_rebound"] and "projectile" not in scene["analyses"]:
         raise _error(source, "numerics.end_on_rebound", num["end_on_rebound"],
                      "needs the 'projectile' analysis: the run would end before anything it reports")
@@ -428,13 +432,23 @@ def impact_vars(scene: dict[str, Any]) -> dict[str, Any]:
         "DT_FRAC": n["dt_fraction"], "DT_HERTZ_FRAC": n["dt_hertz_fraction"], "DUMP_EVERY": n["dump_every"],
         "T_END": n["t_end"], "CKPT_DT": n["checkpoint_dt"],
         "KE_END": n["ke_end"], "END_ON_REBOUND": _flag(n["end_on_rebound"]),
-        **output_switches(scene["analyses"]),
+        **output_switches(scene["analyses"], live=is_live(scene)),
     }
 
 
-def output_switches(analyses: list[str]) -> dict[str, int]:
-    """Deck output switches: a dump is written only if a requested analysis reads it."""
-    needs = set().union(*(analysis_needs(a) for a in analyses))
+def is_live(scene: dict[str, Any]) -> bool:
+    """Whether the scene's impact runs live (``postproc live``): mode live and an analysis that
+    reads particles or contacts (the projectile analysis alone reads projectile.txt, which the
+    files mode writes at no cost)."""
+    return scene["numerics"]["mode"] == "live" and any(
+        analysis_needs(a) for a in scene["analyses"] if a in REGISTRY)
+
+
+def output_switches(analyses: list[str], live: bool = False) -> dict[str, int]:
+    """Deck output switches: a dump is written only if something reads it: a requested
+    analysis (files mode) or product (vtk)."""
+    readers = [a for a in analyses if not live or a in PRODUCTS]
+    needs = set().union(*(analysis_needs(a) for a in readers))
     return {"DUMP_PARTICLES": _flag("particles" in needs), "DUMP_CONTACTS": _flag("contacts" in needs)}
 
 

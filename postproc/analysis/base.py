@@ -72,7 +72,8 @@ INDEX_COLUMNS: dict[str, tuple[Column, ...]] = {
 }
 #: Products a scene may ask for that are not table analyses (made by their own commands),
 #: with the dumps they read.
-PRODUCTS: dict[str, frozenset[str]] = {"vtk": frozenset({PARTICLES, CONTACTS})}
+PRODUCTS: dict[str, frozenset[str]] = {"vtk": frozenset({PARTICLES, CONTACTS}),
+                                       "render": frozenset({PARTICLES, CONTACTS})}
 
 
 def column(name: str, unit: str, meaning: str, dtype: str = "float64") -> Column:

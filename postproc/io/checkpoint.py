@@ -32,6 +32,7 @@ log = logging.getLogger(__name__)
 DUMPS = (PARTICLES, CONTACTS)
 OUTPUTS = (*DUMPS, PROJECTILE, FINAL, RUN_JSON)
 KEY_FILE = "resume.key"
+LIVE_STATE_GLOB = "live_state.*.pkl"  #: analysis states of a live run (postproc.live)
 
 
 def checkpoints(run_dir: Path) -> dict[int, Path]:
@@ -105,7 +106,7 @@ def run_key(deck_args: str, deck_files: Sequence[Path]) -> str:
 
 
 def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str,
-                    deck_files: Sequence[Path]) -> list[str]:
+                    deck_files: Sequence[Path], live: bool = False) -> list[str]:
     """Make ``run_dir`` ready for an impact run; return the ``-var`` arguments it needs.
 
     Parameters
@@ -118,6 +119,9 @@ def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str,
         The other deck arguments; a resume needs the same ones.
     deck_files : sequence of Path
         The deck files of the run; a resume needs them unchanged.
+    live : bool
+        A live run (``postproc live``): a checkpoint is complete only with the analysis state
+        saved beside it (``live_state.<step>.pkl``), so that the counts continue.
 
     Returns
     -------
@@ -131,6 +135,9 @@ def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str,
     same_run = key_path.is_file() and key_path.read_text().strip() == key
     printed = last_printed_step(run_dir / PROJECTILE)
     complete = [s for s in checkpoints(run_dir) if s < printed] if same_run else []
+    if live:
+        states = {int(p.name.split(".")[1]) for p in run_dir.glob(LIVE_STATE_GLOB)}
+        complete = [s for s in complete if s in states]
     if complete:
         step = max(complete)
         for later, path in checkpoints(run_dir).items():
@@ -145,7 +152,7 @@ def prepare_run_dir(run_dir: Path, fresh_restart: Path, deck_args: str,
         return ["-var", "RESUME", "1", "-var", "DEPOSIT", str(checkpoints(run_dir)[step])]
     for name in OUTPUTS:
         (run_dir / name).unlink(missing_ok=True)
-    for path in checkpoints(run_dir).values():
+    for path in [*checkpoints(run_dir).values(), *run_dir.glob(LIVE_STATE_GLOB)]:
         path.unlink()
     key_path.write_text(key + "\n")
     return ["-var", "DEPOSIT", str(fresh_restart)]

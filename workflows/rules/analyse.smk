@@ -9,6 +9,8 @@ rule analyse:
         summary="results/{run}/tables/summary.json",
     log:
         "results/{run}/tables/analyse.log",
+    wildcard_constraints:
+        run=FILES_PATTERN,
     conda:
         "../envs/postproc.yaml"
     params:

@@ -17,6 +17,7 @@ from postproc.scene import (
     deposit_vars,
     expand_runs,
     impact_vars,
+    is_live,
     list_scenes,
     load_scene,
     table_analyses,
@@ -59,10 +60,19 @@ def _load_runs(cfg):
     return runs, deposits, deposit_of
 
 
+def names_pattern(names):
+    """A regex matching exactly these names (longest first), or nothing."""
+    return "|".join(sorted(map(re.escape, names), key=len, reverse=True)) if names else "$^"
+
+
 RUNS, DEPOSITS, DEPOSIT_OF = _load_runs(config)
 RANKS = int(config.get("ranks", 1))
-RUN_PATTERN = "|".join(sorted(map(re.escape, RUNS), key=len, reverse=True)) if RUNS else "$^"
-DEP_PATTERN = "|".join(sorted(map(re.escape, DEPOSITS), key=len, reverse=True)) if DEPOSITS else "$^"
+RUN_PATTERN = names_pattern(RUNS)
+DEP_PATTERN = names_pattern(DEPOSITS)
+# live runs (postproc live: LIGGGHTS in-process, every step analysed, tables at once) and
+# runs in the files mode (LIGGGHTS writes dumps, postproc analyse reads them)
+LIVE_PATTERN = names_pattern([r for r in RUNS if is_live(RUNS[r].scene)])
+FILES_PATTERN = names_pattern([r for r in RUNS if not is_live(RUNS[r].scene)])
 
 
 SCENE_PATTERN = "|".join(sorted({re.escape(r.scene_name) for r in RUNS.values()})) or "$^"
@@ -141,6 +151,19 @@ def analyses_arg(wildcards):
     return ",".join(table_analyses(RUNS[wildcards.run].scene))
 
 
+def table_every(wildcards):
+    return RUNS[wildcards.run].scene["numerics"]["table_every"]
+
+
+def live_workers(wildcards, threads):
+    """Two processes (LIGGGHTS beside the analyses) when the job has two cores."""
+    return 2 if int(threads) >= 2 else 1
+
+
+def tables_dir(wildcards, output):
+    return str(Path(output.summary).parent)
+
+
 def crown_width(wildcards):
     """The scene's crown width in Rm, passed to every command that assigns crowns."""
     return RUNS[wildcards.run].scene["crowns"]["width_rm"]
@@ -176,6 +199,8 @@ def final_targets():
         if wants_figures(run.scene):
             targets.append(f"results/{run_id}/figures")
         if "vtk" in run.scene["analyses"]:
-            targets += [f"results/{run_id}/vtk", f"results/{run_id}/render"]
+            targets.append(f"results/{run_id}/vtk")
+        if {"vtk", "render"} & set(run.scene["analyses"]):
+            targets.append(f"results/{run_id}/render")
     targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]
     return targets

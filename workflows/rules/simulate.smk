@@ -30,6 +30,8 @@ rule impact:
         run="results/{run}/impact/run.json",
     log:
         "results/{run}/impact/liggghts.log",
+    wildcard_constraints:
+        run=FILES_PATTERN,
     conda:
         "../envs/simulate.yaml"
     threads: RANKS
@@ -45,3 +47,37 @@ rule impact:
         " --decks {input.decks})"
         " {params.vars} > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
+
+
+# the live mode: the same deck stepped by the post-processor, every step analysed in memory;
+# its tables come out of the run itself (no dump, no analyse rule)
+rule live:
+    input:
+        restart=deposit_restart,
+        decks=IMPACT_DECKS,
+    output:
+        run="results/{run}/impact/run.json",
+        summary="results/{run}/tables/summary.json",
+    log:
+        "results/{run}/impact/liggghts.log",
+    wildcard_constraints:
+        run=LIVE_PATTERN,
+    conda:
+        "../envs/simulate.yaml"
+    threads: 2
+    params:
+        out=output_dir,
+        tables=tables_dir,
+        vars=impact_args,
+        analyses=analyses_arg,
+        table_every=table_every,
+        crown_width=crown_width,
+        workers=live_workers,
+    shell:
+        "postproc live --tables {params.tables} --analyses {params.analyses}"
+        " --table-every {params.table_every} --crown-width-rm {params.crown_width}"
+        " --scene-name {wildcards.run} --workers {params.workers} --"
+        " -var OUT {params.out}"
+        " $(postproc checkpoint {params.out} --fallback {input.restart} --key='{params.vars}'"
+        " --decks {input.decks} --live)"
+        " {params.vars} > {log} 2>&1"

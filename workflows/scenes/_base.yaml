@@ -39,11 +39,13 @@ effects:
 numerics:
   dt_fraction: 0.1        # [-] of the Rayleigh time of the smallest particle
   dt_hertz_fraction: 0.05 # [-] of the Hertz time at the impact speed (upper bound on dt)
-  dump_every: 100         # [steps]
+  mode: live              # live: every step analysed in-process (postproc live); files: dumps, then analyse
+  table_every: 100        # [steps] table rows (events, spring source, KE peaks: every analysed step)
+  dump_every: 100         # [steps] dumps (files mode: the analysed frames; live: only for VTK)
   t_end: 3.0              # [s] after release
   ke_end: 0.0             # [J] end once the grains' KE falls below this (0: off)
   end_on_rebound: false   # end once the projectile has rebounded and left contact
   checkpoint_dt: 0.5      # [s]
 crowns:
   width_rm: 6.0           # [Rm] thickness of the concentric crowns (paper: 6 Rm)
-analyses: [energies, coordination, networks, events, ejecta, projectile]
+analyses: [energies, coordination, networks, events, ejecta, ke_peaks, projectile]

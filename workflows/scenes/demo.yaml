@@ -7,4 +7,4 @@ sample:
 numerics:
   t_end: 0.5              # [s]
   checkpoint_dt: 0.25     # [s]
-analyses: [energies, coordination, networks, events, ejecta, projectile, vtk]
+analyses: [energies, coordination, networks, events, ejecta, ke_peaks, projectile, vtk]
