@@ -16,23 +16,34 @@ SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 pytestmark = pytest.mark.slow
 
 
-@pytest.mark.parametrize("scene", ["demo", "paper"])
-def test_dry_run_plans_every_step(scene: str, workflow_copy: Path) -> None:
+def _job_counts(out: str) -> dict[str, int]:
+    table = out[out.index("Job stats"):]
+    return {line.split()[0]: int(line.split()[1]) for line in table.splitlines()[3:14]
+            if len(line.split()) == 2 and line.split()[1].isdigit()}
+
+
+@pytest.mark.parametrize("scene, impact_rules", [
+    ("demo", {"live": 1}),                            # the default: live, every step analysed
+    ("paper", {"live": 1}),
+    ("projectile", {"impact": 1, "analyse": 1}),      # projectile.txt only: the files mode
+])
+def test_dry_run_plans_every_step(scene: str, impact_rules: dict, workflow_copy: Path) -> None:
     proc = snakemake(workflow_copy, "-n", "--cores", "2", "--config", f"scenes={scene}", "--forceall")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
-    for rule in ("deposit", "impact", "analyse", "figures"):
-        assert f"rule {rule}:" in out or f"{rule}  " in out or f"\n{rule}" in out, rule
+    counts = _job_counts(out)
+    assert counts["deposit"] == 1
+    for rule in ("live", "impact", "analyse"):
+        assert counts.get(rule, 0) == impact_rules.get(rule, 0), (rule, counts)
+    assert counts.get("figures", 0) == (scene != "projectile")
     assert f"results/{scene}/impact/run.json" in out
 
 
 def test_sweep_shares_one_deposition(workflow_copy: Path) -> None:
     proc = snakemake(workflow_copy, "-n", "--cores", "2", "--forceall", "--configfile", "workflows/config/sweep-speed.yaml")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    out = proc.stdout + proc.stderr
-    table = out[out.index("Job stats"):]
-    counts = {line.split()[0]: int(line.split()[1]) for line in table.splitlines()[3:10] if len(line.split()) == 2}
-    assert counts["deposit"] == 1 and counts["impact"] == 3
+    counts = _job_counts(proc.stdout + proc.stderr)
+    assert counts["deposit"] == 1 and counts["live"] == 3
 
 
 def test_lint_is_clean(workflow_copy: Path) -> None:

@@ -85,7 +85,7 @@ def test_unknown_analysis_lists_the_registered_names():
 
 
 def test_scene_names_docs_and_switches_follow_the_registry():
-    assert analysis_names() == [*REGISTRY, "vtk"]
+    assert analysis_names() == [*REGISTRY, "vtk", "render"]
     # each declared column is documented, with its unit, in the tables and the README section
     docs = markdown_docs()
     for table in ("crowns", "sample", "projectile"):
@@ -94,6 +94,9 @@ def test_scene_names_docs_and_switches_follow_the_registry():
             assert f"| `{c.name}` | {c.unit} |" in docs
     assert output_switches(["projectile"]) == {"DUMP_PARTICLES": 0, "DUMP_CONTACTS": 0}
     assert output_switches(["ejecta"]) == {"DUMP_PARTICLES": 1, "DUMP_CONTACTS": 1}
+    # live: the analyses read LIGGGHTS's memory; only the products need dumps
+    assert output_switches(["ejecta"], live=True) == {"DUMP_PARTICLES": 0, "DUMP_CONTACTS": 0}
+    assert output_switches(["ejecta", "render"], live=True) == {"DUMP_PARTICLES": 1, "DUMP_CONTACTS": 1}
 
 
 def test_requires_is_checked_for_scenes(tmp_path):

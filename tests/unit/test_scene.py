@@ -135,7 +135,7 @@ def test_the_command_line_reports_one_line_without_traceback(tmp_path: Path) -> 
     (["coordination"], 1, 1),
 ])
 def test_outputs_follow_the_analyses(analyses: list[str], particles: int, contacts: int) -> None:
-    scene = _set(DEMO, "analyses", analyses)
+    scene = _set(_set(DEMO, "analyses", analyses), "numerics.mode", "files")
     variables = impact_vars(scene)
     assert (variables["DUMP_PARTICLES"], variables["DUMP_CONTACTS"]) == (particles, contacts)
 
