@@ -168,4 +168,6 @@ class ContactFrame:
     def touching(self) -> "ContactFrame":
         """The rows with ``delta > 0`` (actual contacts)."""
         mask = self.delta > 0.0
+        if mask.all():  # a live frame lists touching pairs only: nothing to drop
+            return self
         return ContactFrame(self.step, *(getattr(self, c.name)[mask] for c in CONTACT_COLUMNS))

@@ -101,22 +101,52 @@ class FrameState:
                 return i, j
         return self.p.index_of(c.id1), self.p.index_of(c.id2)
 
+    # The contact geometry in parts, each computed when first asked for: a live run's frames
+    # between table rows need Fn and the contact points (events) and R* (spring source) only.
     @cached_property
-    def geometry(self) -> dict[str, np.ndarray]:
-        """Normals, Fn, Ft, contact points and R* of the touching contacts, shape (m,) each."""
+    def _normal(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(nx, ny, F.n) of the touching contacts, shape (m,) each."""
         i, j = self.rows
         p, c = self.p, self.c
         dx, dy = p.x[j] - p.x[i], p.y[j] - p.y[i]
         dist = np.hypot(dx, dy)
         nx, ny = dx / dist, dy / dist
-        fdotn = c.fx * nx + c.fy * ny
-        fn = np.abs(fdotn)
+        return nx, ny, c.fx * nx + c.fy * ny
+
+    @cached_property
+    def fn(self) -> np.ndarray:
+        """Shape (m,): normal force |F.n|, N."""
+        return np.abs(self._normal[2])
+
+    @cached_property
+    def ft(self) -> np.ndarray:
+        """Shape (m,): tangential force |F - (F.n) n|, N."""
+        nx, ny, fdotn = self._normal
+        c = self.c
         tx, ty = c.fx - fdotn * nx, c.fy - fdotn * ny
-        ft = np.sqrt(tx * tx + ty * ty + c.fz * c.fz)
-        arm = p.radius[i] - 0.5 * c.delta
-        return {"nx": nx, "ny": ny, "fn": fn, "ft": ft,
-                "px": p.x[i] + arm * nx, "py": p.y[i] + arm * ny,
-                "r_star": reduced_radius(p.radius[i], p.radius[j])}
+        return np.sqrt(tx * tx + ty * ty + c.fz * c.fz)
+
+    @cached_property
+    def contact_point(self) -> tuple[np.ndarray, np.ndarray]:
+        """(px, py) = x1 + (r1 - delta/2) n, shape (m,) each, m."""
+        i, _ = self.rows
+        nx, ny, _ = self._normal
+        arm = self.p.radius[i] - 0.5 * self.c.delta
+        return self.p.x[i] + arm * nx, self.p.y[i] + arm * ny
+
+    @cached_property
+    def r_star(self) -> np.ndarray:
+        """Shape (m,): reduced radius r1 r2 / (r1 + r2), m."""
+        i, j = self.rows
+        return reduced_radius(self.p.radius[i], self.p.radius[j])
+
+    @cached_property
+    def geometry(self) -> dict[str, np.ndarray]:
+        """Normals, Fn, Ft, contact points and R* of the touching contacts, shape (m,) each."""
+        nx, ny, _ = self._normal
+        px, py = self.contact_point
+        return {"nx": nx, "ny": ny, "fn": self.fn, "ft": self.ft, "px": px, "py": py,
+                "r_star": self.r_star}
 
     @cached_property
     def is_grain_grain(self) -> np.ndarray:
@@ -127,27 +157,25 @@ class FrameState:
     @cached_property
     def contact_crown(self) -> np.ndarray:
         """Shape (m,) int64: crown of each contact point."""
-        g = self.geometry
-        return self.crowns.index(g["px"], g["py"])
+        return self.crowns.index(*self.contact_point)
 
     @cached_property
     def contact_energy(self) -> tuple[np.ndarray, np.ndarray]:
         """(normal, tangential) strain energy per touching contact, J, shape (m,) each."""
-        g = self.geometry
-        en = normal_energy(g["fn"], self.c.delta)
-        et = self.material.tangential_energy(g["ft"], g["r_star"], self.c.delta)
+        en = normal_energy(self.fn, self.c.delta)
+        et = self.material.tangential_energy(self.ft, self.r_star, self.c.delta)
         return en, et
 
     @cached_property
     def mean_fn(self) -> float:
         """Mean Fn over grain-grain contacts, N (NaN without contacts)."""
-        fn = self.geometry["fn"][self.is_grain_grain]
+        fn = self.fn[self.is_grain_grain]
         return float(fn.mean()) if fn.size else float("nan")
 
     @cached_property
     def is_strong(self) -> np.ndarray:
         """Shape (m,) bool: grain-grain contact with Fn > mean_fn."""
-        return self.is_grain_grain & (self.geometry["fn"] > self.mean_fn)
+        return self.is_grain_grain & (self.fn > self.mean_fn)
 
     @cached_property
     def keys(self) -> np.ndarray:
@@ -155,21 +183,28 @@ class FrameState:
         return self.c.keys
 
     @cached_property
-    def _gg_keys_unsorted(self) -> np.ndarray:
-        return self.keys[self.is_grain_grain]
+    def key_order(self) -> np.ndarray:
+        """Shape (m,): the order that sorts :attr:`keys` (stable; computed once per frame and
+        shared by the events and the spring source)."""
+        return np.argsort(self.keys, kind="stable")
+
+    @cached_property
+    def sorted_keys(self) -> np.ndarray:
+        """Shape (m,) int64: :attr:`keys` sorted."""
+        return self.keys[self.key_order]
+
+    @cached_property
+    def _gg_in_order(self) -> np.ndarray:
+        return self.is_grain_grain[self.key_order]
 
     @cached_property
     def gg_keys(self) -> np.ndarray:
         """Sorted unordered pair keys of the grain-grain contacts, shape (g,) int64."""
-        return self._gg_keys_unsorted[self._gg_order]
-
-    @cached_property
-    def _gg_order(self) -> np.ndarray:
-        return np.argsort(self._gg_keys_unsorted, kind="stable")
+        return self.sorted_keys[self._gg_in_order]
 
     def gg_sorted(self, values: np.ndarray) -> np.ndarray:
         """Per-contact ``values`` restricted to grain-grain contacts, in ``gg_keys`` order."""
-        return values[self.is_grain_grain][self._gg_order]
+        return values[self.key_order][self._gg_in_order]
 
     # ------------------------------------------------------------ per particle loading
     @cached_property
@@ -186,7 +221,7 @@ class FrameState:
         i, j = self.rows
         gg = self.is_grain_grain
         out = np.zeros(len(self.p))
-        fn = self.geometry["fn"][gg]
+        fn = self.fn[gg]
         np.maximum.at(out, i[gg], fn)
         np.maximum.at(out, j[gg], fn)
         return out

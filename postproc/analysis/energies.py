@@ -110,8 +110,9 @@ def spring_state(state: FrameState) -> tuple[tuple[np.ndarray, ...], tuple[np.nd
     """
     c, mat = state.c, state.material
     xi2 = c.shear_x * c.shear_x + c.shear_y * c.shear_y + c.shear_z * c.shear_z
-    kt = mat.kt(state.geometry["r_star"], c.delta) if len(c) else np.empty(0)
-    pc = _sorted(state.keys, xi2, kt)
+    kt = mat.kt(state.r_star, c.delta) if len(c) else np.empty(0)
+    order = state.key_order  # shared with the events: one sort per frame
+    pc = (state.sorted_keys, xi2[order], kt[order])
     w = state.wall
     ktw = mat.kt(state.p.radius[w.row], w.delta)
     with np.errstate(divide="ignore", invalid="ignore"):
