@@ -122,3 +122,57 @@ def test_a_liggghts_error_is_one_line_and_leaves_no_run_json(tmp_path):
     assert "ERROR" in last and "missing.restart" in last
     assert not (tmp_path / "run" / "run.json").exists()
     assert not (tmp_path / "tables" / "summary.json").exists()
+
+
+def test_a_killed_live_run_resumes_with_its_counts(small_deposit, tmp_path):
+    """Kill a live run after its first checkpoint, resume it: the rows up to the checkpoint
+    equal the uninterrupted run's, and the counts carry on from there (none reset)."""
+    import os
+    import signal
+    import time
+
+    from postproc.io.checkpoint import prepare_run_dir
+
+    variables = _vars(small_deposit, T_END=0.05, CKPT_DT=0.01, DUMP_PARTICLES=0, DUMP_CONTACTS=0)
+    variables.pop("DEPOSIT")
+    key = " ".join(f"-var {k} {v}" for k, v in variables.items())
+    decks = sorted((REPO / "decks").rglob("*.lig"))
+    restart = small_deposit / "deposit.restart"
+    # the uninterrupted run
+    whole = tmp_path / "whole"
+    args = prepare_run_dir(whole, restart, key, decks, live=True)
+    proc = _live(whole, tmp_path / "whole_tables", {**dict(zip(args[1::3], args[2::3])), **variables},
+                 table_every=20)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    # the killed one: stopped once a checkpoint and its analysis state are on disk
+    killed = tmp_path / "killed"
+    args = prepare_run_dir(killed, restart, key, decks, live=True)
+    cmd = [sys.executable, "-m", "postproc", "live", "--tables", str(tmp_path / "killed_tables"),
+           "--table-every", "20", "--", "-var", "OUT", str(killed)]
+    for name, value in {**dict(zip(args[1::3], args[2::3])), **variables}.items():
+        cmd += ["-var", name, str(value)]
+    child = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                             start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not list(killed.glob("live_state.*.pkl")) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # a few more steps: the projectile line after the checkpoint
+    os.killpg(child.pid, signal.SIGKILL)
+    child.wait()
+    assert not (killed / "run.json").exists()
+    resume = prepare_run_dir(killed, restart, key, decks, live=True)
+    assert resume[:3] == ["-var", "RESUME", "1"], resume
+    at = int(Path(resume[-1]).name.split(".")[1])
+    proc = _live(killed, tmp_path / "killed_tables", {**dict(zip(resume[1::3], resume[2::3])),
+                                                      **variables}, table_every=20)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    a = pd.read_parquet(tmp_path / "whole_tables" / "sample.parquet")
+    b = pd.read_parquet(tmp_path / "killed_tables" / "sample.parquet")
+    assert b["step"].tolist() == a["step"].tolist()  # every row once, none repeated or lost
+    before = a["step"] <= at
+    pd.testing.assert_frame_equal(b[before].reset_index(drop=True), a[before].reset_index(drop=True))
+    for col in ("openings_cum", "creations_cum", "weak_to_strong_cum", "strong_to_weak_cum"):
+        assert (np.diff(b[col].to_numpy()) >= 0).all(), col  # carried on, never reset
+        assert b[col].iloc[-1] > b.loc[before, col].iloc[-1], col
+    info = json.loads((killed / "run.json").read_text())
+    assert info["params"]["RESUME"] == 1
