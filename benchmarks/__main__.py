@@ -19,6 +19,11 @@ P1 overhead    LIGGGHTS paper impact from the paper deposit, T_END 0.5 s (--quic
 P4 scale-out   2 MPI ranks vs 1 (default outputs). Target >= 1.7 x on an idle machine.
 P5 sweeps      N impacts on one deposit: N/2 pairs of parallel 1-rank runs vs N sequential
                2-rank runs.
+P6 live        ``postproc live`` (every step analysed in-process; 2 workers and 1) vs the
+               dump-free LIGGGHTS run, paper scene, T_END 3 s (--quick 0.2 s). Target <= 2.0 x.
+
+``--only`` runs some sections; the others are kept from the previous docs/benchmarks.json
+(their own date is kept with them).
 
 Synthetic dump: the paper frames tiled ``--tiles`` times side by side (ids offset per tile,
 x shifted by the box width, only the centre tile keeps the projectile, side walls off), a few
@@ -48,6 +53,7 @@ from p2_throughput import bench_end_to_end, bench_parsers  # noqa: E402
 from p3_memory import bench_memory  # noqa: E402
 from p4_mpi import bench_mpi  # noqa: E402
 from p5_sweep import bench_sweep  # noqa: E402
+from p6_live import bench_live  # noqa: E402
 from report import _met, environment, targets, write_report  # noqa: E402
 from synthetic import write_synthetic  # noqa: E402
 
@@ -63,7 +69,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper", type=Path, default=PAPER_RUN, help="paper impact run folder")
     p.add_argument("--out", type=Path, default=REPO / "docs", help="report folder (docs)")
     p.add_argument("--tmp", type=Path, default=None, help="scratch folder (default: system temp)")
-    p.add_argument("--only", default="p2,p3,p1,p4,p5", help="sections to run (comma-separated)")
+    p.add_argument("--only", default="p2,p3,p1,p4,p5,p6", help="sections to run (comma-separated)")
+    p.add_argument("--live-t-end", type=float, default=None, help="P6 end time (3.0 s; quick 0.2)")
     p.add_argument("--big-gb", type=float, default=None, help="P3 synthetic size (10; quick 1)")
     p.add_argument("--tiles", type=int, default=8, help="paper copies per synthetic frame (8)")
     p.add_argument("--deposit", type=Path, default=PAPER_DEPOSIT,
@@ -107,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
             src = tmp_root / "paper" if (tmp_root / "paper").is_dir() else args.paper
             res["p3_memory"] = bench_memory(src, tmp_root, big_gb, args.tiles)
         shutil.rmtree(tmp_root / "paper", ignore_errors=True)
-        needs_deposit = only & {"p1", "p4", "p5"}
+        needs_deposit = only & {"p1", "p4", "p5", "p6"}
         if needs_deposit and not Impact.deposit.is_file():
             log(f"{Impact.deposit} missing: P1/P4/P5 skipped")
             needs_deposit = set()
@@ -117,16 +124,39 @@ def run(args: argparse.Namespace) -> int:
             res["p4_mpi"] = bench_mpi(tmp_root, t_end, 1 if quick else 2)
         if "p5" in needs_deposit:
             res["p5_sweep"] = bench_sweep(tmp_root, t_end, 2 if quick else 4)
+        if "p6" in needs_deposit:
+            live_t_end = args.live_t_end or (0.2 if quick else 3.0)
+            res["p6_live"] = bench_live(tmp_root, live_t_end, 1 if quick else 2,
+                                        (live_t_end / 4, live_t_end))
     finally:
         shutil.rmtree(tmp_root, ignore_errors=True)
     res["environment"]["loadavg_end"] = loadavg()
     res["environment"]["bench_seconds"] = time.perf_counter() - t0
+    _keep_previous_sections(res, args.out / "benchmarks.json")
     res["targets"] = targets(res)
     write_report(res, args.out)
     for row in res["targets"].values():
         print(f"{row['target']}: {row['measured']} [baseline: {row['baseline']}] -> {_met(row['ok'])}")
     log(f"wrote {args.out / 'benchmarks.md'} and benchmarks.json in {time.perf_counter() - t0:.0f} s")
     return 0
+
+
+def _keep_previous_sections(res: dict[str, Any], previous: Path) -> None:
+    """Sections not run this time are taken from the previous report, with its date."""
+    import json
+
+    if not previous.is_file():
+        return
+    old = json.loads(previous.read_text())
+    kept = []
+    for key, value in old.items():
+        if key.startswith("p") and key not in res:
+            res[key] = value
+            kept.append(key)
+    if kept:
+        date = old.get("environment", {}).get("date_utc", "an earlier run")
+        res["environment"]["kept_sections"] = {k: old.get("environment", {}).get("kept_sections", {}).get(k, date)
+                                               for k in kept}
 
 
 def main(argv: list[str] | None = None) -> int:
