@@ -22,6 +22,8 @@
   integration error and the between-frame quadrature error of S); ``max_excess_uncorrected`` =
   max (e_total - e_input) / e_input (informative: ~1.8 % in a frictional bed);
   ``spring_source_max`` = max |e_spring_source| / e_input (the size of S);
+  ``w_friction_max_drop`` = the largest decrease of w_friction between consecutive analysed
+  frames over the run, / e_input (friction only dissipates: a decrease is budget error);
   ``closure_error`` = max |e_total - e_input| / e_input, an independent check available only
   for frictionless runs (FRICTION == 0, DAMPING == 0) where w_friction must vanish; otherwise
   None (w_friction is defined as the residual, so e_total + w_friction = e_input holds by
@@ -144,6 +146,10 @@ def _energy_summary(sdf: pd.DataFrame, params: Mapping[str, Any]) -> dict[str, A
                            "max_excess_uncorrected": float(rel.max()),
                            "spring_source_max": float(np.abs(spring / e_in).max()),
                            "w_friction_final": float(sdf["w_friction"].iloc[-1])}
+    if "w_friction_drop" in sdf.columns:
+        # friction only dissipates: its largest decrease between analysed frames is the error
+        # of the budget (every step in a live run, between dump frames otherwise)
+        out["w_friction_max_drop"] = float(sdf["w_friction_drop"].max() / e_in[0])
     frictionless = int(params.get("FRICTION", 1)) == 0 and int(params.get("DAMPING", 0)) == 0
     out["closure_error"] = float(np.abs(rel).max()) if frictionless else None
     ek = (sdf["ek_material"] + sdf["ek_projectile"]).to_numpy()

@@ -158,6 +158,9 @@ class Energies(AnalysisBase):
                                            "frames (trapezoid)"),
             column("w_friction", "J", "e_input + e_spring_source - e_total: energy dissipated by "
                                       "friction"),
+            column("w_friction_drop", "J", "largest decrease of w_friction between consecutive "
+                                           "analysed frames (every step in a live run) since the "
+                                           "previous row; 0: it never decreased"),
             column("ke_liggghts", "J", "LIGGGHTS ke_trans + ke_rot of all particles "
                                        "(projectile.txt); NaN where absent"),
         ),
@@ -168,6 +171,8 @@ class Energies(AnalysisBase):
         self._steps: list[int] = []
         self._spring_prev: tuple | None = None  # spring_state of the previous frame
         self._spring_source = 0.0
+        self._w_prev: float | None = None  # friction work at the previous frame fed
+        self._drop = 0.0
         if rel is None:
             raise ValueError("energies: no release frame")
         self._ids0 = rel.p.id
@@ -181,9 +186,23 @@ class Energies(AnalysisBase):
             # a missing step-0 frame is tolerated, but the budget then starts later
             log.warning("no step-0 frame: energy input taken at step %d", rel.step)
 
+    def _ep(self, s: FrameState) -> float:
+        """Gravitational energy change since release of the particles present then, J."""
+        if s.p.id.size == self._ids0.size and np.array_equal(s.p.id, self._ids0):
+            # same particles as at release (the usual case): no id matching needed
+            return self.context.g * float((s.p.mass * s.p.y).sum() - self._my0_sum)
+        idx = np.searchsorted(self._ids0, s.p.id)
+        idx = np.minimum(idx, self._ids0.size - 1)
+        known = self._ids0[idx] == s.p.id
+        return self.context.g * float((s.p.mass[known] * s.p.y[known]).sum()
+                                      - self._my0[idx[known]].sum())
+
     def _single_frame(self, s: FrameState):
         spring = self._spring(s)  # every frame fed: S is a quadrature between frames
         if not s.snapshot:
+            # between table rows, the budget only: its friction work must never decrease
+            e_total = kinetic_energy_total(s) + strain_energy_total(s) + self._ep(s)
+            self._track_friction(self._e_input + spring - e_total)
             return
         self._steps.append(s.step)
         n = s.crowns.n
@@ -211,15 +230,7 @@ class Energies(AnalysisBase):
         es_wall = float(w.es_normal.sum() + w.es_tangential.sum())
         es_proj = float(en[~gg].sum() + et[~gg].sum())
         es = float(en[gg].sum() + et[gg].sum()) + es_proj + es_wall
-        if s.p.id.size == self._ids0.size and np.array_equal(s.p.id, self._ids0):
-            # same particles as at release (the usual case): no id matching needed
-            ep = self.context.g * float((s.p.mass * s.p.y).sum() - self._my0_sum)
-        else:
-            idx = np.searchsorted(self._ids0, s.p.id)
-            idx = np.minimum(idx, self._ids0.size - 1)
-            known = self._ids0[idx] == s.p.id
-            ep = self.context.g * float((s.p.mass[known] * s.p.y[known]).sum()
-                                        - self._my0[idx[known]].sum())
+        ep = self._ep(s)
         sample = {
             "ek_material": float(ek[~proj].sum()),
             "ek_projectile": float(ek[proj].sum()),
@@ -233,7 +244,17 @@ class Energies(AnalysisBase):
         sample["e_projectile_release"] = self._e_proj_release
         sample["e_spring_source"] = spring
         sample["w_friction"] = self._e_input + sample["e_spring_source"] - sample["e_total"]
+        self._track_friction(sample["w_friction"])
+        sample["w_friction_drop"] = self._drop
+        self._drop = 0.0  # the next row reports the frames after this one
         self.record(crowns, sample)
+
+    def _track_friction(self, w_friction: float) -> None:
+        """Largest decrease of the friction work between consecutive frames fed since the last
+        row (0 if it never decreased): friction only dissipates, so any decrease is error."""
+        if self._w_prev is not None:
+            self._drop = max(self._drop, self._w_prev - w_friction)
+        self._w_prev = w_friction
 
     def _spring(self, s: FrameState) -> float:
         """Cumulative tangential-spring source S up to this frame, J (0 at the first frame)."""

@@ -91,8 +91,10 @@ def test_live_tables_equal_the_file_tables_at_dump_every_1(both_modes, table):
             np.testing.assert_array_equal(a, b, err_msg=f"{table}.{name}")
         else:
             # float columns: the file mode read values rounded to the dump's digits; a sum of
-            # such values is off by at most DUMP_RTOL of the largest term it could hold
-            scale = np.nanmax(np.abs(b)) if np.isfinite(b).any() else 0.0
+            # such values is off by at most DUMP_RTOL of the largest term it could hold; the
+            # friction work (and its drop) is e_input + S - e_total: its terms are the energies
+            terms = files["e_total"].to_numpy() if name in ("w_friction", "w_friction_drop") else b
+            scale = np.nanmax(np.abs(terms)) if np.isfinite(terms).any() else 0.0
             np.testing.assert_allclose(a, b, rtol=0, atol=20 * DUMP_RTOL * scale + 1e-300,
                                        err_msg=f"{table}.{name}")
     if table == "sample":
@@ -153,10 +155,18 @@ def test_a_killed_live_run_resumes_with_its_counts(small_deposit, tmp_path):
         cmd += ["-var", name, str(value)]
     child = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                              start_new_session=True)
+    from postproc.io.checkpoint import last_printed_step
+
+    def saved() -> int | None:  # the first checkpoint whose state is saved and a later line printed
+        states = sorted(int(p.name.split(".")[1]) for p in killed.glob("live_state.*.pkl"))
+        if states and last_printed_step(killed / "projectile.txt") > states[0]:
+            return states[0]
+        return None
+
     deadline = time.monotonic() + 300
-    while not list(killed.glob("live_state.*.pkl")) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)  # a few more steps: the projectile line after the checkpoint
+    while saved() is None and child.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert child.poll() is None, "the run ended before it could be killed after a checkpoint"
     os.killpg(child.pid, signal.SIGKILL)
     child.wait()
     assert not (killed / "run.json").exists()
