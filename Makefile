@@ -42,6 +42,9 @@ accuracy: setup
 # every generated document of docs/ and the README sections that quote them
 docs: setup
 	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete results/paper/sweep/mode=files/tables/summary.json \
+		--configfile workflows/config/paper-files.yaml
+	$(PYTHON) scripts/live_vs_files.py
 	.venv/bin/postproc render results/paper/impact --out results/paper/render-docs \
 		--tables results/paper/tables --width 1200 --height 700
 	$(PYTHON) scripts/paper_docs.py

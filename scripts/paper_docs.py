@@ -61,9 +61,13 @@ def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
         f"over input + that source {100 * e['max_excess']:.2f} % (without it "
         f"{100 * e.get('max_excess_uncorrected', float('nan')):.2f} %); kinetic energy against LIGGGHTS's "
         f"own total: {e['ke_check']:.1e} (relative).",
-        f"- The spring-source term is integrated between dump frames: with `dump_every` = "
-        f"{run['params']['DUMP_EVERY']} it is an estimate (it closes the budget at 1-2 steps; see "
-        "`postproc/README.md`).",
+        (f"- Every step analysed (live mode): events, the spring source and the KE peaks follow all "
+         f"{run['params']['last_step']} steps; the largest decrease of the friction work between two "
+         f"steps is {_fmt(e.get('w_friction_max_drop'), '.1e')} of the input."
+         if run.get("mode") == "live" else
+         f"- The spring-source term is integrated between dump frames: with `dump_every` = "
+         f"{run['params']['DUMP_EVERY']} it is an estimate (it closes the budget at 1-2 steps; see "
+         "`postproc/README.md`)."),
     ]
     return "\n".join(lines) + "\n"
 
@@ -85,8 +89,9 @@ def main() -> int:
         shutil.copyfile(snaps[1], docs / "paper_snapshot.png")
     summary = json.loads((run_dir / "tables" / "summary.json").read_text())
     run = json.loads((run_dir / "impact" / "run.json").read_text())
-    wall = run.get("wall_time_s")
-    note = f"Impact wall time {wall:.0f} s." if wall else ""
+    wall = run.get("live_wall_time_s") or run.get("wall_time_s")
+    mode = "live, every step analysed" if run.get("mode") == "live" else "LIGGGHTS loop"
+    note = f"Impact wall time {wall:.0f} s ({mode})." if wall else ""
     (docs / "paper_summary.md").write_text(summary_markdown(summary, run, note))
     print((docs / "paper_summary.md").read_text())
     return 0
