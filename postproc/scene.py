@@ -262,6 +262,94 @@ def check_semantics(scene: dict[str, Any], source: str) -> None:
     if num["end_on_rebound"] and "projectile" not in scene["analyses"]:
         raise _error(source, "numerics.end_on_rebound", num["end_on_rebound"],
                      "needs the 'projectile' analysis: the run would end before anything it reports")
+    check_meaning(scene, source)
+
+
+#: Initial gap between the projectile and the grain under it, Rm (decks/params/impact.lig GAP_RM).
+GAP_RM = 0.01
+#: Gravity of the decks (decks/params/numerics.lig G_ACC), m/s2.
+G_ACC = 9.81
+#: Default budgets of one run (scene keys numerics.max_steps and numerics.max_dump_gb).
+MAX_STEPS_DEFAULT = 20_000_000
+MAX_DUMP_GB_DEFAULT = 50.0
+#: Bytes per dumped line: particles.dump (11 columns) and contacts.dump (9 columns).
+PARTICLE_LINE_BYTES = 120
+CONTACT_LINE_BYTES = 135
+#: Contacts per particle in a dense quasi-2D packing (coordination ~4, two particles a contact).
+CONTACTS_PER_PARTICLE = 2.0
+
+
+def flight_time(scene: dict[str, Any]) -> float:
+    """Time [s] the projectile takes to cross its initial gap (GAP_RM Rm) to the bed; inf if
+    it never gets there (no speed towards the bed and no gravity)."""
+    i = scene["impact"]
+    gap = GAP_RM * scene["sample"]["rm"]
+    v = i["speed"] * math.cos(math.radians(i["angle_deg"]))  # towards the bed
+    g = G_ACC if scene["effects"]["gravity"] else 0.0
+    if g > 0:
+        return (-v + math.sqrt(v * v + 2.0 * g * gap)) / g
+    return gap / v if v > 0 else math.inf
+
+
+def estimate_run(scene: dict[str, Any]) -> dict[str, float]:
+    """Estimates before a run: dt by the decks' rule (decks/lib/timestep.lig: the smaller of
+    dt_fraction x Rayleigh time and dt_hertz_fraction x Hertz time of the smallest particle),
+    steps (t_end / dt), particles (the sample's area over the mean disc area, an upper
+    bound of a quasi-2D packing) and the bytes of the dumps the scene writes."""
+    s, m, i, n = scene["sample"], scene["sample"]["material"], scene["impact"], scene["numerics"]
+    rm, nu, shear, rho = s["rm"], m["poisson_ratio"], m["shear_modulus"], m["density"]
+    ratio = s["mass_ratio"] ** (1.0 / 3.0)
+    rmin = 2.0 * rm / (1.0 + ratio)
+    rmax = rmin * ratio
+    r_small = min(rmin, i["projectile_radius_rm"] * rm)
+    t_rayleigh = math.pi * math.sqrt(rho / shear) / (0.1631 * nu + 0.8766) * r_small
+    youngs = 2.0 * shear * (1.0 + nu)
+    y_eff = youngs / (2.0 * (1.0 - nu * nu))
+    m_small = 4.0 / 3.0 * math.pi * r_small ** 3 * rho
+    v_ref = i["speed"] + abs(i["spin"]) * i["projectile_radius_rm"] * rm + 1e-9
+    t_hertz = 2.87 * ((0.5 * m_small) ** 2 / (0.5 * r_small * y_eff ** 2 * v_ref)) ** 0.2
+    dt = min(n["dt_fraction"] * t_rayleigh, n["dt_hertz_fraction"] * t_hertz)
+    steps = math.ceil(n["t_end"] / dt)
+    mean_r2 = ((rmax ** 3 - rmin ** 3) / (3.0 * (rmax - rmin))) if rmax > rmin else rmin ** 2
+    particles = s["length_rm"] * s["depth_rm"] * rm * rm / (math.pi * mean_r2) + 1
+    switches = output_switches(scene["analyses"], live=is_live(scene))
+    frames = steps // n["dump_every"] + 1
+    per_frame = (switches["DUMP_PARTICLES"] * PARTICLE_LINE_BYTES
+                 + switches["DUMP_CONTACTS"] * CONTACT_LINE_BYTES * CONTACTS_PER_PARTICLE) * particles
+    return {"dt": dt, "t_rayleigh": t_rayleigh, "t_hertz": t_hertz, "steps": float(steps),
+            "particles": particles, "dump_bytes": frames * per_frame}
+
+
+def check_meaning(scene: dict[str, Any], source: str) -> None:
+    """Valid but meaningless scenes: a run that ends before the projectile reaches the bed or
+    never reaches it, a sample thinner than one crown, a run above its step or dump budget."""
+    i, e, n = scene["impact"], scene["effects"], scene["numerics"]
+    if i["speed"] <= 0 and not e["gravity"]:
+        raise _error(source, "impact.speed", i["speed"],
+                     "must be > 0 when effects.gravity is false (the projectile would never move)")
+    t_fly = flight_time(scene)
+    if math.isinf(t_fly):
+        raise _error(source, "impact.angle_deg", i["angle_deg"],
+                     "sends the projectile away from the bed and gravity is off: it never arrives")
+    if n["t_end"] <= t_fly:
+        raise _error(source, "numerics.t_end", n["t_end"],
+                     f"must be longer than the projectile's flight to the bed ({t_fly:.3g} s)")
+    width = scene["crowns"]["width_rm"]
+    if scene["sample"]["depth_rm"] < width:
+        raise _error(source, "sample.depth_rm", scene["sample"]["depth_rm"],
+                     f"must be at least one crown (crowns.width_rm = {width:g} Rm)")
+    est = estimate_run(scene)
+    max_steps = n.get("max_steps", MAX_STEPS_DEFAULT)
+    if est["steps"] > max_steps:
+        raise _error(source, "numerics.t_end", n["t_end"],
+                     f"needs about {est['steps']:.3g} steps (dt {est['dt']:.3g} s), above the budget "
+                     f"numerics.max_steps = {max_steps:.3g}; raise numerics.max_steps to run it")
+    max_gb = n.get("max_dump_gb", MAX_DUMP_GB_DEFAULT)
+    if est["dump_bytes"] > max_gb * 1e9:
+        raise _error(source, "numerics.dump_every", n["dump_every"],
+                     f"gives about {est['dump_bytes'] / 1e9:.3g} GB of dumps ({est['steps']:.3g} steps, "
+                     f"~{est['particles']:.0f} particles), above the budget numerics.max_dump_gb = "
+                     f"{max_gb:g}; raise numerics.max_dump_gb or numerics.dump_every")
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
@@ -315,6 +403,8 @@ def load_scene(path: Path) -> dict[str, Any]:
 
 #: Scene names: a file name and a path component, safe in a shell word and a URL.
 SCENE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]*")
+SCENE_NAME_RULE = ("not a scene name: use letters, digits, _ and - only, starting with a "
+                   "letter or digit")
 
 
 def list_scenes(scene_dir: Path) -> list[str]:
@@ -329,11 +419,27 @@ def _display(path: Path) -> str:
         return str(path)
 
 
-def scene_names(config: dict[str, Any]) -> list[str]:
-    """Scene names from ``config['scenes']`` (a list, one name, or 'a,b')."""
-    scenes = config["scenes"]
+def scene_names(config: dict[str, Any], source: str = "config") -> list[str]:
+    """Scene names from ``config['scenes']`` (a list, one name, or 'a,b').
+
+    Raises
+    ------
+    SceneError
+        When no name is left (``scenes=,``) or a name is not a scene name (:data:`SCENE_NAME`:
+        letters, digits, ``_`` and ``-``, first a letter or digit), so that no name can reach
+        a shell command or a path outside ``results/``.
+    """
+    scenes = config.get("scenes")
     if isinstance(scenes, str):
         scenes = [s.strip() for s in scenes.split(",") if s.strip()]
+    if not isinstance(scenes, list):
+        raise _error(source, "scenes", scenes, "must be a scene name, a list of names or 'a,b'")
+    if not scenes:
+        raise _error(source, "scenes", config.get("scenes"), "names no scene (give at least one "
+                     "scene name, e.g. scenes=demo)")
+    for name in scenes:
+        if not isinstance(name, str) or not SCENE_NAME.fullmatch(name):
+            raise _error(source, "scenes", name, SCENE_NAME_RULE)
     return list(scenes)
 
 
@@ -356,9 +462,11 @@ def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> 
     A scene without sweeps gives one run (``run_id`` = scene name). A sweep gives one run per
     combination of values, ``run_id`` = ``SCENE/sweep/key=value,...`` (last dotted part as key).
     """
+    if isinstance(config, dict) and "scenes" in config:
+        scene_names(config, config_source)  # the names first: one line about the bad one
     validate_against_schema(config, "config", config_source)
     sweeps = config.get("sweeps") or {}
-    names = scene_names(config)
+    names = scene_names(config, config_source)
     for name in sweeps:
         if name not in names:
             raise _error(config_source, f"sweeps.{name}", sweeps[name], f"scene not listed in scenes {names}")
@@ -383,9 +491,16 @@ def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> 
 
 
 def seed_prime(index: int) -> int:
-    """The ``index``-th prime (1-based) from :data:`SEED_PRIME_START`: distinct primes > 10000."""
-    if index < 1:
-        raise ValueError(f"seed index must be >= 1, got {index}")
+    """The ``index``-th prime (1-based) from :data:`SEED_PRIME_START`: distinct primes > 10000.
+
+    The primes are counted with a deterministic Miller-Rabin test (no trial division up to
+    the seed); the gaps between primes near 1.5e7 are about 17 on average, so seed k costs
+    about 17 k tests. Seeds above :data:`MAX_SEED` are refused (one line).
+    """
+    if not isinstance(index, int) or index < 1:
+        raise ValueError(f"seed index must be an integer >= 1, got {index!r}")
+    if index > MAX_SEED:
+        raise ValueError(f"seed index {index} is above the largest supported, {MAX_SEED}")
     count, candidate = 0, SEED_PRIME_START
     while True:
         if _is_prime(candidate):
@@ -395,10 +510,34 @@ def seed_prime(index: int) -> int:
         candidate += 1
 
 
+#: Largest seed index (about 3 s of prime counting): far more distinct samples than any study needs.
+MAX_SEED = 100_000
+#: Miller-Rabin witnesses that make the test exact for every n < 3.3e24 (all 64-bit integers).
+_MR_BASES = (2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41)
+
+
 def _is_prime(n: int) -> bool:
-    if n < 2 or n % 2 == 0:
-        return n == 2
-    return all(n % d for d in range(3, math.isqrt(n) + 1, 2))
+    """Deterministic Miller-Rabin primality test (exact below 3.3e24)."""
+    if n < 2:
+        return False
+    for p in _MR_BASES:
+        if n % p == 0:
+            return n == p
+    d, r = n - 1, 0
+    while d % 2 == 0:
+        d //= 2
+        r += 1
+    for a in _MR_BASES:
+        x = pow(a, d, n)
+        if x in (1, n - 1):
+            continue
+        for _ in range(r - 1):
+            x = x * x % n
+            if x == n - 1:
+                break
+        else:
+            return False
+    return True
 
 
 def _flag(value: bool) -> int:

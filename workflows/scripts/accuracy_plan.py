@@ -183,7 +183,7 @@ def load_study(config: Mapping[str, Any], source: str = "config",
         One line naming ``source``, the key, the value and what is allowed.
     """
     # a study config alone (no scenes list) is valid; Snakemake merges it with default.yaml
-    validate_against_schema({"scenes": "-", **config}, "config", source)
+    validate_against_schema({"scenes": "placeholder", **config}, "config", source)
     if "accuracy" not in config:
         raise SceneError(f"{source}: accuracy: missing; use --configfile workflows/config/accuracy.yaml")
     acc = config["accuracy"]
