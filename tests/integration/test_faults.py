@@ -22,7 +22,7 @@ from postproc.io.dump import DumpReader
 from postproc.io.runinfo import write_run_json
 from postproc.liggghts import liggghts_argv, var_argv
 from postproc.pipeline import analyse
-from postproc.scene import load_scene
+from postproc.scene import deposit_key, load_scene
 
 SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 
@@ -139,13 +139,13 @@ def test_same_scene_and_seed_give_identical_tables(tmp_path: Path) -> None:
 
 def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_copy: Path,
                                                                      small_deposit: Path) -> None:
-    # the scene keeps the demo sample, whose deposit the workflow keeps in results/demo/deposit
-    # (the first scene by name with that sample owns it): the shared test deposit is that
-    # sample (same size and seed), so it is put there instead of depositing again
-    deposit = workflow_copy / "results" / "demo" / "deposit"
+    # the scene keeps the demo sample, whose deposit the workflow keeps in
+    # results/_deposits/<hash of the sample>: the shared test deposit is that sample (same size
+    # and seed), so it is put there instead of depositing again
+    scene = load_scene(SCENE_DIR / "demo.yaml")
+    deposit = workflow_copy / "results" / "_deposits" / deposit_key(scene)
     shutil.copytree(small_deposit, deposit)
     provenance(deposit, "--scene-name", "demo")
-    scene = load_scene(SCENE_DIR / "demo.yaml")
     scene["effects"]["walls"]["sides"] = False  # the grains spread out of the box: lost atoms
     scene["numerics"]["t_end"] = 2.0
     (workflow_copy / "workflows" / "scenes" / "zz_test_fail.yaml").write_text(yaml.safe_dump(scene))

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from conftest import snakemake
-from postproc.scene import load_scene
+from postproc.scene import deposit_key, load_scene
 
 SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 
@@ -65,5 +65,6 @@ def test_projectile_scene_shares_the_demo_deposit(workflow_copy: Path) -> None:
     proc = snakemake(workflow_copy, "-n", "--cores", "1", "--forceall", "--config", "scenes=projectile")
     assert proc.returncode == 0, proc.stderr[-2000:]
     out = proc.stdout + proc.stderr
-    assert "results/demo/deposit/deposit.restart" in out and "results/projectile/deposit" not in out
+    demo_key = deposit_key(load_scene(SCENE_DIR / "demo.yaml"))
+    assert f"results/_deposits/{demo_key}/deposit.restart" in out and "results/projectile/deposit" not in out
     assert "rule figures" not in out

@@ -39,8 +39,8 @@ rule accuracy_deposit:
         out=output_dir,
         vars=lambda wc: var_args(ACC.deposit_vars(wc.accdep)),
     shell:
-        "stdbuf -o0 -e0 liggghts -echo none -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
-        " && postproc provenance {params.out} --scene-name accuracy/{wildcards.accdep} >> {log} 2>&1"
+        "stdbuf -o0 -e0 liggghts -echo none -in decks/deposit.lig -var OUT {params.out:q} {params.vars} > {log:q} 2>&1"
+        " && postproc provenance {params.out:q} --scene-name accuracy/{wildcards.accdep:q} >> {log:q} 2>&1"
 
 
 rule accuracy_impact:
@@ -62,10 +62,10 @@ rule accuracy_impact:
         out=output_dir,
         vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
     shell:
-        "rm -f {params.out}/*.dump {params.out}/projectile.txt;"
-        " stdbuf -o0 -e0 liggghts -echo none -in decks/impact.lig -var OUT {params.out}"
-        " -var DEPOSIT {input.restart} {params.vars} > {log} 2>&1"
-        " && postproc provenance {params.out} --scene-name accuracy/{wildcards.acckey} >> {log} 2>&1"
+        "rm -f {params.out:q}/*.dump {params.out:q}/projectile.txt;"
+        " stdbuf -o0 -e0 liggghts -echo none -in decks/impact.lig -var OUT {params.out:q}"
+        " -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1"
+        " && postproc provenance {params.out:q} --scene-name accuracy/{wildcards.acckey:q} >> {log:q} 2>&1"
 
 
 rule accuracy_analyse:
@@ -87,7 +87,7 @@ rule accuracy_analyse:
         out=output_dir,
         analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
     shell:
-        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses} -q > {log} 2>&1"
+        "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q} -q > {log:q} 2>&1"
 
 
 rule accuracy_manifest:
@@ -118,8 +118,8 @@ rule accuracy_report:
         out=output_dir,
         docs="--docs docs" if ACC and ACC.docs else "",
     shell:
-        "python workflows/scripts/accuracy_report.py {input.manifest} --out {params.out} {params.docs}"
-        " > {log} 2>&1"
+        "python workflows/scripts/accuracy_report.py {input.manifest} --out {params.out:q} {params.docs}"
+        " > {log:q} 2>&1"
 
 
 rule accuracy:

@@ -19,8 +19,8 @@ rule analyse:
         analyses=analyses_arg,
         crown_width=crown_width,
     shell:
-        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses}"
-        " --crown-width-rm {params.crown_width} -q > {log} 2>&1"
+        "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q}"
+        " --crown-width-rm {params.crown_width:q} -q > {log:q} 2>&1"
 
 
 rule figures:
@@ -41,7 +41,7 @@ rule figures:
     params:
         tables=input_dir,
     shell:
-        "postproc figures {params.tables} --out {output} > {log} 2>&1"
+        "postproc figures {params.tables:q} --out {output:q} > {log:q} 2>&1"
 
 
 rule sweep_table:
@@ -56,4 +56,4 @@ rule sweep_table:
     params:
         runs=sweep_items,
     shell:
-        "postproc collect {params.runs} --out {output} > {log} 2>&1"
+        "postproc collect {params.runs} --out {output:q} > {log:q} 2>&1"

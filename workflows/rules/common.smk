@@ -3,6 +3,7 @@
 import json
 import os
 import re
+import shlex
 import sys
 from pathlib import Path
 
@@ -28,20 +29,12 @@ from postproc.scene import (
 SCENE_DIR = Path(workflow.basedir) / "workflows" / "scenes"
 
 
-def _deposit_owners():
-    """Deposit key -> the first scene file (by name) with that sample: scenes that share a
-    sample share one deposition, results/<owner>/deposit/, even across invocations."""
-    owners = {}
-    for name in list_scenes(SCENE_DIR):
-        try:
-            owners.setdefault(deposit_key(load_scene(SCENE_DIR / f"{name}.yaml")), name)
-        except SceneError:
-            continue  # a broken scene that is not requested must not stop the others
-    return owners
-
-
 def _load_runs(cfg):
-    """Runs by id and deposits by id; a bad config or scene stops here with one line."""
+    """Runs by id and deposits by key; a bad config or scene stops here with one line.
+
+    A deposit is keyed by the hash of its sample (postproc.scene.deposit_key), in
+    results/_deposits/<key>/: scenes with the same sample share it, and no other scene file
+    (broken or not, sorting first or not) is read to decide where it lives."""
     try:
         runs = {
             run.run_id: run
@@ -50,13 +43,11 @@ def _load_runs(cfg):
     except SceneError as exc:
         sys.stderr.write(f"Error in the workflow input: {exc}\n")
         sys.exit(1)
-    owners = _deposit_owners()
     deposits, deposit_of = {}, {}
     for run in runs.values():
         key = deposit_key(run.scene)
-        dep_id = owners.get(key, run.run_id)
-        deposits[dep_id] = run.scene
-        deposit_of[run.run_id] = dep_id
+        deposits.setdefault(key, run.scene)
+        deposit_of[run.run_id] = key
     return runs, deposits, deposit_of
 
 
@@ -144,7 +135,7 @@ def impact_args(wildcards):
 
 
 def deposit_restart(wildcards):
-    return f"results/{DEPOSIT_OF[wildcards.run]}/deposit/deposit.restart"
+    return f"results/_deposits/{DEPOSIT_OF[wildcards.run]}/deposit.restart"
 
 
 def analyses_arg(wildcards):
@@ -187,7 +178,7 @@ def sweep_items(wildcards):
     for run in RUNS.values():
         if run.scene_name == wildcards.scene and run.swept:
             swept = json.dumps(run.swept, separators=(",", ":"))
-            items.append(f"'{run.run_id}::{swept}::results/{run.run_id}/tables/summary.json'")
+            items.append(shlex.quote(f"{run.run_id}::{swept}::results/{run.run_id}/tables/summary.json"))
     return " ".join(items)
 
 

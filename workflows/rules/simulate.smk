@@ -7,10 +7,10 @@ rule deposit:
     input:
         decks=DEPOSIT_DECKS,
     output:
-        restart="results/{dep}/deposit/deposit.restart",
-        run="results/{dep}/deposit/run.json",
+        restart="results/_deposits/{dep}/deposit.restart",
+        run="results/_deposits/{dep}/run.json",
     log:
-        "results/{dep}/deposit/liggghts.log",
+        "results/_deposits/{dep}/liggghts.log",
     conda:
         "../envs/simulate.yaml"
     params:
@@ -18,8 +18,8 @@ rule deposit:
         vars=deposit_args,
         liggghts=liggghts_command,
     shell:
-        "{params.liggghts} -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
-        " && postproc provenance {params.out} --scene-name {wildcards.dep} >> {log} 2>&1"
+        "{params.liggghts} -in decks/deposit.lig -var OUT {params.out:q} {params.vars} > {log:q} 2>&1"
+        " && postproc provenance {params.out:q} --scene-name {wildcards.dep:q} >> {log:q} 2>&1"
 
 
 rule impact:
@@ -42,11 +42,11 @@ rule impact:
     shell:
         # postproc checkpoint resumes a killed run from its latest complete checkpoint
         # (or clears the folder for a fresh start) and prints the matching -var arguments
-        "{params.liggghts} -in decks/impact.lig -var OUT {params.out}"
-        " $(postproc checkpoint {params.out} --fallback {input.restart} --key='{params.vars}'"
-        " --decks {input.decks})"
-        " {params.vars} > {log} 2>&1"
-        " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
+        "{params.liggghts} -in decks/impact.lig -var OUT {params.out:q}"
+        " $(postproc checkpoint {params.out:q} --fallback {input.restart:q} --key={params.vars:q}"
+        " --decks {input.decks:q})"
+        " {params.vars} > {log:q} 2>&1"
+        " && postproc provenance {params.out:q} --scene-name {wildcards.run:q} >> {log:q} 2>&1"
 
 
 # the live mode: the same deck stepped by the post-processor, every step analysed in memory;
@@ -74,10 +74,10 @@ rule live:
         crown_width=crown_width,
         workers=live_workers,
     shell:
-        "postproc live --tables {params.tables} --analyses {params.analyses}"
-        " --table-every {params.table_every} --crown-width-rm {params.crown_width}"
-        " --scene-name {wildcards.run} --workers {params.workers} --"
-        " -var OUT {params.out}"
-        " $(postproc checkpoint {params.out} --fallback {input.restart} --key='{params.vars}'"
-        " --decks {input.decks} --live)"
-        " {params.vars} > {log} 2>&1"
+        "postproc live --tables {params.tables:q} --analyses {params.analyses:q}"
+        " --table-every {params.table_every:q} --crown-width-rm {params.crown_width:q}"
+        " --scene-name {wildcards.run:q} --workers {params.workers:q} --"
+        " -var OUT {params.out:q}"
+        " $(postproc checkpoint {params.out:q} --fallback {input.restart:q} --key={params.vars:q}"
+        " --decks {input.decks:q} --live)"
+        " {params.vars} > {log:q} 2>&1"

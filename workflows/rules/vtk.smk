@@ -14,7 +14,7 @@ rule vtk:
         run_dir=input_dir,
         crown_width=crown_width,
     shell:
-        "postproc vtk {params.run_dir} --out {output} --crown-width-rm {params.crown_width} -q > {log} 2>&1"
+        "postproc vtk {params.run_dir:q} --out {output:q} --crown-width-rm {params.crown_width:q} -q > {log:q} 2>&1"
 
 
 # snapshots before the impact, at the kinetic-energy peak of crown 1 (found in one
@@ -38,4 +38,4 @@ rule render:
         run_dir=input_dir,
         crown_width=crown_width,
     shell:
-        "postproc render {params.run_dir} --out {output} --crown-width-rm {params.crown_width} > {log} 2>&1"
+        "postproc render {params.run_dir:q} --out {output:q} --crown-width-rm {params.crown_width:q} > {log:q} 2>&1"
