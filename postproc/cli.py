@@ -274,6 +274,10 @@ def main(argv: list[str] | None = None) -> int:
         # errors are for people: one line, no traceback
         print(f"postproc {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a full disk, a permission: one line naming the path
+        where = exc.filename or "(no path)"
+        print(f"postproc {args.command}: error: {where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

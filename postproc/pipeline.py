@@ -90,6 +90,7 @@ def analyse(run_dir: Path, out_dir: Path, analyses: Sequence[str] = DEFAULT_ANAL
     run = Run.open(Path(run_dir), crown_width_rm, allow_truncated)
     meta: dict[str, Any] = {"run_dir": str(Path(run_dir).resolve()), "mode": "files",
                             "crown_width_rm": run.crown_width_rm, "analyses": list(analyses)}
+    meta.update(_completeness(run, allow_truncated))
     if not run.has_frames:
         return _projectile_only(run, out_dir, meta)
     wrap = None if progress is None else (lambda it: progress(it, run.n_frames))
@@ -97,12 +98,39 @@ def analyse(run_dir: Path, out_dir: Path, analyses: Sequence[str] = DEFAULT_ANAL
     return write_tables(run, runner.steps, objs, out_dir, meta)
 
 
+def _completeness(run: Run, allow_truncated: bool) -> dict[str, Any]:
+    """Compare the frames found with those ``run.json`` recorded; refuse a difference unless
+    ``allow_truncated`` (then the truncation is recorded in summary.json and the tables'
+    metadata)."""
+    recorded = (run.info.get("frames") or {}).get("particles.dump")
+    found = run.n_frames
+    out: dict[str, Any] = {"truncated": False}
+    if run.has_frames and recorded is not None and found != recorded:
+        if not allow_truncated:
+            raise IncompleteRunError(f"{run.folder.particles}: {found} frames, run.json records "
+                                     f"{recorded}: the dumps changed after the run (pass "
+                                     "--allow-truncated to analyse the complete part)")
+    if allow_truncated and run.has_frames:
+        source = run.source
+        readers = [r for r in (getattr(source, "particles", None), getattr(source, "contacts", None)) if r]
+        cut = ((recorded is not None and found != recorded)
+               or any(getattr(r, "was_truncated", False) for r in readers)
+               or (readers and len(source) < len(readers[0])))
+        if cut:
+            out = {"truncated": True, "frames_analysed": found, "frames_recorded": recorded,
+                   "last_step": int(run.steps[-1]) if found else None}
+            log.warning("truncated run: %d frames analysed (run.json: %s), up to step %s",
+                        found, recorded, out["last_step"])
+    return out
+
+
 def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Path,
                  extra: dict[str, Any] | None = None) -> dict[str, Path]:
     """Assemble the concluded analyses' tables, refuse an unstable run, write the tables and
     ``summary.json`` (last). ``steps``: the snapshot steps, one per recorded row."""
     meta: dict[str, Any] = {"crown_width_rm": run.crown_width_rm,
-                            "analyses": [a.name for a in analyses], **(extra or {})}
+                            "analyses": [a.name for a in analyses],
+                            "resumed": int(run.params.get("RESUME", 0)) == 1, **(extra or {})}
     made = assemble(run, steps, analyses)
     meta.update({"impact_x": run.impact.x, "impact_y": run.impact.y,
                  "impact_step": run.impact_step, "impact_source": run.impact.source,
@@ -129,6 +157,7 @@ def _projectile_only(run: Run, out_dir: Path, meta: dict[str, Any]) -> dict[str,
     written = {"projectile": table_path(out_dir, "projectile")}
     tables.write_parquet(df, written["projectile"], "projectile", meta)
     summary = summarise(None, None, df, run.params, run.impact, None)
+    summary["run"] = {**meta, "resumed": int(run.params.get("RESUME", 0)) == 1}
     written["summary"] = out_dir / SUMMARY
     tables.write_json(summary, written["summary"])
     return written

@@ -69,6 +69,16 @@ class DumpSource:
         self.steps = particles.steps
         self._contact_index = ({} if contacts is None
                                else {int(s): k for k, s in enumerate(contacts.steps)})
+        self.truncated_at: int | None = None  #: last step kept when the dumps were cut
+
+    def stop_at_common_end(self) -> None:
+        """Keep only the particle frames up to the last step complete in every dump (a
+        truncated run read with ``allow_truncated``)."""
+        if self.contacts is None or len(self.contacts) == 0:
+            return
+        last = min(int(self.particles.steps[-1]), int(self.contacts.steps[-1]))
+        self.steps = self.particles.steps[self.particles.steps <= last]
+        self.truncated_at = last
 
     @classmethod
     def open(cls, folder: RunFolder, allow_truncated: bool = False) -> "DumpSource | None":
@@ -80,10 +90,13 @@ class DumpSource:
             raise DumpError(f"{folder.particles}: no complete frame")
         creader = (DumpReader(folder.contacts, CONTACT_COLUMNS, allow_truncated=allow_truncated)
                    if folder.contacts.is_file() else None)
-        return cls(preader, creader)
+        source = cls(preader, creader)
+        if allow_truncated:
+            source.stop_at_common_end()
+        return source
 
     def __len__(self) -> int:
-        return len(self.particles)
+        return len(self.steps)
 
     def pairs(self, indices: Iterable[int] | None = None, contacts: bool = True
               ) -> Iterator[tuple[ParticleFrame, ContactFrame | None]]:
@@ -145,9 +158,27 @@ def read_projectile_log(path: Path) -> pd.DataFrame:
         raise DumpError(f"{path}: columns {title} do not match the contract {expected}")
     df = pd.read_csv(path, sep=r"\s+", comment="#", header=None,
                      names=[c.name for c in PROJECTILE_COLUMNS], engine="c")
+    values = df.to_numpy(dtype=float, na_value=np.nan)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row, col = (int(v[0]) for v in np.nonzero(bad))
+        raise DumpError(f"{path}: line {_data_line(path, row)}: {PROJECTILE_COLUMNS[col].name} is not a "
+                        "finite number (a corrupt or cut file)")
     for c in PROJECTILE_COLUMNS:
         df[c.name] = df[c.name].astype(c.dtype)
     return df
+
+
+def _data_line(path: Path, row: int) -> int:
+    """1-based line number of data row ``row`` of projectile.txt (comment lines skipped)."""
+    seen = -1
+    with open(path, "rb") as handle:
+        for number, line in enumerate(handle, 1):
+            if line.strip() and not line.startswith(b"#"):
+                seen += 1
+                if seen == row:
+                    return number
+    return row + 2
 
 
 def scene_crown_width_rm(info: dict[str, Any]) -> float:

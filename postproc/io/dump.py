@@ -213,6 +213,7 @@ class DumpReader:
         self.columns = columns
         self.headers = tuple(c.header for c in columns)
         self.allow_truncated = allow_truncated
+        self.was_truncated = False
         self._int_cols = [i for i, c in enumerate(columns) if c.dtype == "int64"]
         self._build_index()
 
@@ -254,6 +255,7 @@ class DumpReader:
         if not self.allow_truncated:
             raise DumpError(msg + " (use allow_truncated / --allow-truncated to read complete "
                                   "frames only)")
+        self.was_truncated = True  # read by postproc.pipeline: recorded in the tables
         log.warning("%s; reading complete frames only", msg)
 
     # ---------------------------------------------------------------- frames

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from postproc.io.atomic import atomic_write_text
-from postproc.layout import DECK_LOG, PARAMS, RULE_LOG, RUN_JSON
+from postproc.layout import CONTACTS, DECK_LOG, PARAMS, PARTICLES, PROJECTILE, RULE_LOG, RUN_JSON
 
 log = logging.getLogger(__name__)
 
@@ -129,6 +129,74 @@ def require_finished(run_dir: Path, phase: str) -> None:
                            "(see its ERROR line); run.json is not written")
 
 
+def expected_steps(params: dict[str, Any]) -> list[int]:
+    """Output steps of a finished impact run: 0, DUMP_EVERY, ... up to ``last_step`` (the deck
+    writes every DUMP_EVERY steps; a run ends on a multiple of it or at n_steps)."""
+    every = int(params["DUMP_EVERY"])
+    last = int(params.get("last_step", params.get("n_steps", 0)))
+    return list(range(0, last + 1, every))
+
+
+def _dump_steps(path: Path) -> list[int]:
+    """Steps of the complete frames of a dump, in file order; RunInfoError naming the file and
+    the frame if one is cut (fewer rows than its count, or a header cut)."""
+    from postproc.io.dump import DumpError, DumpReader  # noqa: PLC0415 (light import here)
+    from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS  # noqa: PLC0415
+
+    columns = CONTACT_COLUMNS if path.name == CONTACTS else PARTICLE_COLUMNS
+    try:
+        return [int(s) for s in DumpReader(path, columns).steps]
+    except DumpError as exc:
+        raise RunInfoError(f"{exc}; run.json is not written") from None
+
+
+def check_complete(run_dir: Path, params: dict[str, Any]) -> dict[str, int]:
+    """Check that every dump and projectile.txt hold all the run's output steps, complete.
+
+    LIGGGHTS ignores write errors (a full disk) and exits 0, so a finished log does not mean
+    complete files. Returns file name -> number of frames; raises :class:`RunInfoError`
+    naming the file, the frames found and the first missing step."""
+    expected = expected_steps(params)
+    counts: dict[str, int] = {}
+    files = {PARTICLES: int(params.get("DUMP_PARTICLES", 1)), CONTACTS: int(params.get("DUMP_CONTACTS", 1))}
+    for name, wanted in files.items():
+        path = Path(run_dir) / name
+        if not path.is_file():
+            if wanted and int(params.get("LIVE", 0)) == 0:
+                raise RunInfoError(f"{path}: missing (the deck was asked to write it); run.json is "
+                                   "not written")
+            continue
+        counts[name] = _compare(path, _dump_steps(path), expected)
+    path = Path(run_dir) / PROJECTILE
+    if path.is_file():
+        # fix print writes no line at a run's set-up: projectile.txt starts at DUMP_EVERY
+        counts[PROJECTILE] = _compare(path, _projectile_steps(path), expected[1:])
+    return counts
+
+
+def _projectile_steps(path: Path) -> list[int]:
+    steps = []
+    with open(path, "rb") as handle:
+        for number, line in enumerate(handle, 1):
+            if line.startswith(b"#") or not line.strip():
+                continue
+            fields = line.split()
+            if not line.endswith(b"\n") or len(fields) != 11:
+                raise RunInfoError(f"{path}: line {number} is cut ({len(fields)} of 11 fields); "
+                                   "run.json is not written")
+            steps.append(int(fields[0]))
+    return steps
+
+
+def _compare(path: Path, found: list[int], expected: list[int]) -> int:
+    if found != expected:
+        missing = sorted(set(expected) - set(found))
+        first = f"first missing step {missing[0]}" if missing else "steps out of order or repeated"
+        raise RunInfoError(f"{path}: {len(found)} of {len(expected)} frames ({first}): the file is "
+                           "incomplete (a full disk?); run.json is not written")
+    return len(found)
+
+
 def loop_time(log_path: Path) -> tuple[float, int]:
     """Total LIGGGHTS loop time [s] of all runs in a log and the number of MPI ranks."""
     text = Path(log_path).read_text(errors="replace") if Path(log_path).is_file() else ""
@@ -172,6 +240,8 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
         "units": units,
         "files": sorted(p.name for p in run_dir.iterdir() if p.is_file() and p.name != RUN_JSON),
     }
+    if check_finished and params.get("PHASE") == "impact":
+        info["frames"] = check_complete(run_dir, params)
     info["wall_time_s"], info["mpi_ranks"] = loop_time(run_dir / DECK_LOG)
     info["dump_bytes"] = sum(p.stat().st_size for p in run_dir.glob("*.dump") if p.name != "final.dump")
     if scene is not None:
