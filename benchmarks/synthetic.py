@@ -49,7 +49,7 @@ def write_synthetic(src: Path, dst: Path, tiles: int, target_bytes: float, n_sou
     width = float(params.get("wall_xhi", 30.0)) - float(params.get("wall_xlo", 0.0))
     params["WALL_SIDES"] = 0  # tiles lie beyond the side walls
     info["synthetic"] = {"source": str(src), "tiles": tiles}
-    (dst / "run.json").write_text(json.dumps(info, indent=1))
+    info.pop("frames", None)  # written below, once the number of frames is known
     pr = DumpReader(src / "particles.dump", PARTICLE_COLUMNS)
     cr = DumpReader(src / "contacts.dump", CONTACT_COLUMNS)
     csteps = {int(s): k for k, s in enumerate(cr.steps)}
@@ -94,6 +94,10 @@ def write_synthetic(src: Path, dst: Path, tiles: int, target_bytes: float, n_sou
             fc.write(b)
             written += len(a) + len(b)
             frames += 1
+    # run.json last (its presence marks a complete run) with the frames each dump holds
+    info["frames"] = {"particles.dump": frames, "contacts.dump": frames}
+    info["params"]["last_step"] = (frames - 1) * every
+    (dst / "run.json").write_text(json.dumps(info, indent=1))
     return {"frames": frames, "bytes": written, "tiles": tiles,
             "particles_per_frame": bodies[0][0], "seconds": time.perf_counter() - t0}
 
