@@ -25,10 +25,12 @@ def test_dry_run_lists_the_tiny_study_jobs(workflow_copy: Path) -> None:
     table = out[out.index("Job stats"):]
     counts = {line.split()[0]: int(line.split()[1]) for line in table.splitlines()[2:12]
               if len(line.split()) == 2 and line.split()[1].isdigit()}
-    assert counts == {"accuracy_deposit": 2, "accuracy_impact": 5, "accuracy_analyse": 5,
-                      "accuracy_manifest": 1, "accuracy_report": 1, "accuracy": 1, "total": 15}
-    for key in ("dt0.05_dump200_g1_40x20", "dt0.1_dump50_g1_40x20", "dt0.1_dump32_g0.1_40x20",
-                "dt0.1_dump100_g1_30x15", "dt0.1_dump100_g1_40x20"):
+    # the dump family runs live (two runs of its own); the others share the defaults' run
+    assert counts == {"accuracy_deposit": 2, "accuracy_impact": 4, "accuracy_analyse": 4,
+                      "accuracy_live": 2, "accuracy_manifest": 1, "accuracy_report": 1,
+                      "accuracy": 1, "total": 15}
+    for key in ("dt0.05_dump200_g1_40x20", "dt0.1_dump50_g1_40x20_live", "dt0.1_dump32_g0.1_40x20",
+                "dt0.1_dump100_g1_30x15", "dt0.1_dump100_g1_40x20", "dt0.1_dump100_g1_40x20_live"):
         assert f"results/accuracy-tiny/runs/{key}/tables/summary.json" in out
 
 
@@ -52,4 +54,9 @@ def test_tiny_study_end_to_end(workflow_copy: Path) -> None:
     assert len(table) == 8 and table["is_reference"].sum() == 4
     assert (table[table["is_reference"]]["err_ke_peak"] == 0).all()
     assert (table["liggghts_s"] > 0).all() and (table["dump_bytes"] > 0).all()
+    # live, the table interval changes nothing that is counted: one trajectory, every step
+    live = table[table["family"] == "dump_every"]
+    assert len(live) == 2
+    for metric in ("openings", "weak_to_strong", "strong_to_weak", "ke_peak_time", "ke_peak"):
+        assert (live[f"err_{metric}"] == 0).all(), metric
     assert (workflow_copy / "results" / "accuracy-tiny" / "pareto.png").stat().st_size > 1000

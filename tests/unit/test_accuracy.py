@@ -104,8 +104,11 @@ def test_cheapest_sentence() -> None:
 
 def test_tiny_study_plan() -> None:
     study = acc.load_study(read_yaml(TINY), "tiny")
-    # the default setting is shared by the four families: 5 runs, 2 deposits (G x1, G x0.1)
-    assert len(study.variants) == 8 and len(study.run_keys) == 5
+    # the default setting is shared by three families; the dump family runs live, in runs of its
+    # own: 6 runs, 2 deposits (G x1, G x0.1)
+    assert len(study.variants) == 8 and len(study.run_keys) == 6
+    assert study.live_keys == ["dt0.1_dump100_g1_40x20_live", "dt0.1_dump50_g1_40x20_live"]
+    assert study.table_every("dt0.1_dump50_g1_40x20_live") == 50
     assert study.deposit_keys == ["g0.1", "g1"]
     refs = {v.family: v.value for v in study.variants if v.is_reference}
     assert refs == {"dt_fraction": 0.05, "dump_every": 50, "g_scale": 1, "size_rm": [40, 20]}

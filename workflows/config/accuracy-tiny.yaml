@@ -14,4 +14,5 @@ accuracy:
   min_crown_grains: 10
   min_count: 20
   tolerance: 0.02
+  live_dump_family: true
   docs: false

@@ -17,6 +17,9 @@ accuracy:
   # x dt = 1.7 ms: 400 steps at dt 0.025 t_R, 10 at G/100), so that their errors are
   # integration errors, not a coarser or finer sampling of the same signal
   dump_fixed_time: true
+  # the dump family in the live mode (issue 11): every step is analysed whatever the interval,
+  # which then sets only the table rows; the family measures what is stored, not what is counted
+  live_dump_family: true
   defaults: {dt_fraction: 0.1, dump_every: 100, g_scale: 1, size_rm: [100, 50]}
   families:
     dt_fraction: [0.025, 0.05, 0.1, 0.2, 0.35]

@@ -12,7 +12,8 @@ from accuracy_plan import report_outputs, workflow_study
 
 ACC = workflow_study(config)  # None without an accuracy section; a bad one stops here
 ACC_OUT = ACC.out if ACC else "results/accuracy"
-ACC_KEYS = "|".join(map(re.escape, ACC.run_keys)) if ACC else "$^"
+ACC_KEYS = names_pattern(ACC.file_keys) if ACC else "$^"
+ACC_LIVE_KEYS = names_pattern(ACC.live_keys) if ACC else "$^"
 ACC_DEPS = "|".join(map(re.escape, ACC.deposit_keys)) if ACC else "$^"
 
 
@@ -38,8 +39,9 @@ rule accuracy_deposit:
     params:
         out=output_dir,
         vars=lambda wc: var_args(ACC.deposit_vars(wc.accdep)),
+        liggghts=liggghts_command,
     shell:
-        "stdbuf -o0 -e0 liggghts -echo none -in decks/deposit.lig -var OUT {params.out:q} {params.vars} > {log:q} 2>&1"
+        "{params.liggghts} -in decks/deposit.lig -var OUT {params.out:q} {params.vars} > {log:q} 2>&1"
         " && postproc provenance {params.out:q} --scene-name accuracy/{wildcards.accdep:q} >> {log:q} 2>&1"
 
 
@@ -61,9 +63,10 @@ rule accuracy_impact:
     params:
         out=output_dir,
         vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
+        liggghts=lambda wc: liggghts_command(wc, 1),
     shell:
         "rm -f {params.out:q}/*.dump {params.out:q}/projectile.txt;"
-        " stdbuf -o0 -e0 liggghts -echo none -in decks/impact.lig -var OUT {params.out:q}"
+        " {params.liggghts} -in decks/impact.lig -var OUT {params.out:q}"
         " -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1"
         " && postproc provenance {params.out:q} --scene-name accuracy/{wildcards.acckey:q} >> {log:q} 2>&1"
 
@@ -88,6 +91,37 @@ rule accuracy_analyse:
         analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
     shell:
         "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q} -q > {log:q} 2>&1"
+
+
+# the live dump family: the same deck stepped by the post-processor; the "dump interval" is
+# then only the table interval (events, KE peaks and the spring source come from every step)
+rule accuracy_live:
+    input:
+        restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.manifest()['deposits'][wc.acckey]}/deposit.restart",
+        decks=IMPACT_DECKS,
+    output:
+        run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
+        summary=f"{ACC_OUT}/runs/{{acckey}}/tables/summary.json",
+    log:
+        f"{ACC_OUT}/runs/{{acckey}}/impact/liggghts.log",
+    benchmark:
+        repeat(f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv", ACC.timing_repeats if ACC else 1)
+    wildcard_constraints:
+        acckey=ACC_LIVE_KEYS,
+    conda:
+        "../envs/simulate.yaml"
+    threads: 2
+    params:
+        out=output_dir,
+        tables=tables_dir,
+        vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
+        analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
+        table_every=lambda wc: ACC.table_every(wc.acckey),
+    shell:
+        "rm -f {params.out:q}/run.json {params.tables:q}/summary.json;"
+        " postproc live --tables {params.tables:q} --analyses {params.analyses:q}"
+        " --table-every {params.table_every} --workers 2 --scene-name accuracy/{wildcards.acckey:q} --"
+        " -var OUT {params.out:q} -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1"
 
 
 rule accuracy_manifest:

@@ -61,6 +61,7 @@ class Variant:
     key: str
     reference_key: str
     is_reference: bool
+    live: bool = False
 
 
 @dataclass
@@ -84,6 +85,19 @@ class Study:
     @property
     def run_keys(self) -> list[str]:
         return sorted({v.key for v in self.variants})
+
+    @property
+    def live_keys(self) -> list[str]:
+        """Runs in the live mode (``postproc live``: tables straight from the run)."""
+        return sorted({v.key for v in self.variants if v.live})
+
+    @property
+    def file_keys(self) -> list[str]:
+        """Runs in the files mode (LIGGGHTS writes dumps, ``postproc analyse`` reads them)."""
+        return sorted({v.key for v in self.variants if not v.live})
+
+    def table_every(self, key: str) -> int:
+        return int(self.scenes[key]["numerics"]["table_every"])
 
     @property
     def deposit_keys(self) -> list[str]:
@@ -127,11 +141,12 @@ def _fmt(x: Any) -> str:
     return f"{x:g}" if isinstance(x, (int, float)) else str(x)
 
 
-def run_label(setting: Mapping[str, Any]) -> str:
-    """Folder name of a run: ``dt0.1_dump100_g1_100x50``."""
+def run_label(setting: Mapping[str, Any], live: bool = False) -> str:
+    """Folder name of a run: ``dt0.1_dump100_g1_100x50`` (``..._live``: the live mode, where
+    ``dump`` is the table interval)."""
     size = "x".join(_fmt(s) for s in setting["size_rm"])
     return (f"dt{_fmt(setting['dt_fraction'])}_dump{_fmt(setting['dump_every'])}"
-            f"_g{_fmt(setting['g_scale'])}_{size}")
+            f"_g{_fmt(setting['g_scale'])}_{size}" + ("_live" if live else ""))
 
 
 def deposit_label(setting: Mapping[str, Any]) -> str:
@@ -147,12 +162,18 @@ def value_label(family: str, value: Any) -> str:
     return _fmt(value)
 
 
-def variant_scene(base: dict[str, Any], setting: Mapping[str, Any], t_end: float) -> dict[str, Any]:
-    """The base scene with one study setting applied."""
+def variant_scene(base: dict[str, Any], setting: Mapping[str, Any], t_end: float,
+                  live: bool = False) -> dict[str, Any]:
+    """The base scene with one study setting applied: in the files mode, dumps (and so table
+    rows) every ``dump_every`` steps; live, table rows every ``dump_every`` steps and no dump."""
     scene = copy.deepcopy(base)
     num = scene["numerics"]
+    num["mode"] = "live" if live else "files"
     num["dt_fraction"] = float(setting["dt_fraction"])
     num["dump_every"] = int(setting["dump_every"])
+    num["table_every"] = int(setting["dump_every"])
+    # the study's analyses only: no VTK, no pictures (their dumps would be timed too)
+    scene["analyses"] = [a for a in scene["analyses"] if a not in ("vtk", "render")]
     num["t_end"] = float(t_end)
     num["checkpoint_dt"] = min(num["checkpoint_dt"], 10 * float(t_end))
     material = scene["sample"]["material"]
@@ -195,18 +216,20 @@ def load_study(config: Mapping[str, Any], source: str = "config",
     for family, values in acc["families"].items():
         ref_value = sorted(values, key=_FINEST[family])[0]
         ref_setting = _with_dump_time(defaults, family, ref_value, acc.get("dump_fixed_time", True))
+        live = family == "dump_every" and bool(acc.get("live_dump_family", False))
         for value in values:
             where = f"{source}: accuracy.families.{family}"
             if family == "size_rm" and (value[0] > base_size[0] or value[1] > base_size[1]):
                 raise SceneError(f"{where} = {value!r}: must be at most the deposit's size "
                                  f"accuracy.defaults.size_rm = {base_size} (the impact trims the deposit)")
             setting = _with_dump_time(defaults, family, value, acc.get("dump_fixed_time", True))
-            key = run_label(setting)
+            key = run_label(setting, live)
             if key not in scenes:
-                scene = variant_scene(base, setting, acc["t_end"])
+                scene = variant_scene(base, setting, acc["t_end"], live)
                 check_semantics(scene, f"{where} ({value_label(family, value)})")
                 scenes[key] = scene
-            variants.append(Variant(family, value, setting, key, run_label(ref_setting), value == ref_value))
+            variants.append(Variant(family, value, setting, key, run_label(ref_setting, live),
+                                    value == ref_value, live))
     return Study(acc["scene"], acc.get("out", "results/accuracy"), float(acc["t_end"]),
                  acc.get("dt_hertz_fraction"), defaults, variants,
                  int(acc.get("min_crown_grains", 20)), int(acc.get("min_count", 100)),

@@ -198,6 +198,8 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
         run = json.loads((run_dir / "impact" / "run.json").read_text())
         imp = read_benchmark(run_dir / "benchmark_impact.tsv")
         ana = read_benchmark(run_dir / "benchmark_analyse.tsv")
+        if v.get("live"):  # postproc live: the analyses run inside the timed impact job
+            ana = {"s": 0.0, "cpu_time": 0.0, "max_rss": 0.0, "n": imp["n"]}
         s = v["setting"]
         worst_metric, worst_error = worst(errors)
         smooth = {m: e for m, e in errors.items() if m not in EVENT_METRICS}
@@ -360,6 +362,15 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
     deposits = ", ".join(f"G x{r.g_scale:g} {r.deposit_s:.0f} s"
                          for r in deps.sort_values("g_scale").itertuples())
     stop = facts.get("stop_fraction_min", math.nan)
+    live_family = any(v.get("live") for v in manifest["variants"] if v["family"] == "dump_every")
+    dump_note = ("The dump family runs in the live mode (`postproc live`): every step is analysed "
+                 "whatever its interval, which sets only the table rows; events, KE peaks and the "
+                 "spring source come from every step, so what it measures is what the tables store "
+                 "(row-resolved metrics such as the openings stop time and the rebound frame), not "
+                 "what is counted. Its costs include the analysis (inside the timed run)."
+                 if live_family else
+                 "The dump family changes only the sampling of one trajectory: there, events "
+                 "between two frames are missed, and counts fall as dumps get sparser.")
     stop_note = (f"In the references every crown's `openings_stop_time` (99 % of its count at t_end) is at "
                  f"least {100 * stop:.0f} % of t_end = {manifest['t_end']:g} s: "
                  "the openings have not stopped "
@@ -405,11 +416,10 @@ Reading the table:
 * DEM granular flows are chaotic: a different dt (or G, or sample) gives a different sequence
   of contacts, so per-contact event counts (openings, transfers) diverge between such variants
   even when the energy propagation agrees; their errors are the divergence of two equally valid
-  trajectories, not a convergence error. The dump family changes only the sampling of one
-  trajectory: there, events between two frames are missed, and counts fall as dumps get sparser.
+  trajectories, not a convergence error. {dump_note}
 * The dt and G families {sampling}.
-  A KE-peak time is known to one dump interval: at {_fmt(d['dump_every'])} steps that is a large part of
-  the few-ms peak times of the inner crowns, which the dump family shows.
+  In the files mode a KE-peak time is known to one dump interval: at {_fmt(d['dump_every'])} steps that is a
+  large part of the few-ms peak times of the inner crowns.
 * Per-crown errors are the max over crowns, often set by an outer, low-energy crown; the
   projectile's normal restitution is small{rest}, so a small change in it is a large
   relative error.
