@@ -6,7 +6,7 @@ provenance RUN_DIR      write RUN_DIR/run.json after a successful LIGGGHTS run
 analyse RUN_DIR         one pass over the dumps -> crowns/sample/projectile tables + summary.json
 figures TABLES_DIR      the paper's figures from the tables
 checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
-collect --out CSV       one table of a sweep's summaries, swept keys as columns
+collect RUN_DIR... --out CSV   one table of runs' summaries, swept keys as columns
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 live -- -var OUT DIR ... run the impact deck in-process, analyse every step -> tables + run.json
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
@@ -71,7 +71,7 @@ def _cmd_live(args: argparse.Namespace) -> int:
 def _cmd_figures(args: argparse.Namespace) -> int:
     from postproc.plotting import make_figures
 
-    written = make_figures(Path(args.tables_dir), Path(args.out))
+    written = make_figures(Path(args.tables_dir), Path(args.out), every=args.every)
     log.info("wrote %d figures in %s", len(written), args.out)
     return 0
 
@@ -92,14 +92,17 @@ def _cmd_checkpoint(args: argparse.Namespace) -> int:
 def _cmd_collect(args: argparse.Namespace) -> int:
     import json
 
-    from postproc.collect import collect
+    from postproc.collect import collect, read_run, units_path
 
     runs = []
     for item in args.runs:
-        run_id, swept, summary = item.split("::")
-        runs.append((run_id, json.loads(swept), Path(summary)))
+        if "::" in item:  # RUN_ID::SWEPT_JSON::SUMMARY_JSON (the explicit form)
+            run_id, swept, summary = item.split("::")
+            runs.append((run_id, json.loads(swept), Path(summary)))
+        else:
+            runs.append(read_run(Path(item)))
     table = collect(runs, Path(args.out))
-    log.info("wrote %s: %d runs", args.out, len(table))
+    log.info("wrote %s (units: %s): %d runs", args.out, units_path(Path(args.out)), len(table))
     return 0
 
 
@@ -211,6 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
     fig = sub.add_parser("figures", help="the paper's figures from a tables folder")
     fig.add_argument("tables_dir", help="folder written by `postproc analyse`")
     fig.add_argument("--out", required=True, help="figures folder")
+    fig.add_argument("--every", action="store_true",
+                     help="write every figure (postproc.plotting.FIGURES), one with nothing to draw "
+                          "in this sample with a note (the workflow's figures are named targets)")
     fig.set_defaults(func=_cmd_figures)
 
     ckp = sub.add_parser("checkpoint", help="prepare an impact folder (resume or fresh start); "
@@ -225,8 +231,11 @@ def build_parser() -> argparse.ArgumentParser:
                                                 "unchanged (default: every .lig under ./decks)")
     ckp.set_defaults(func=_cmd_checkpoint)
 
-    col = sub.add_parser("collect", help="collect sweep summaries into one CSV")
-    col.add_argument("runs", nargs="+", help="RUN_ID::SWEPT_JSON::SUMMARY_JSON for each run")
+    col = sub.add_parser("collect", help="collect run summaries (a sweep) into one CSV and its units")
+    col.add_argument("runs", nargs="+", metavar="RUN_DIR",
+                     help="a run's impact folder (results/<run>/impact, with run.json) or its "
+                          "results/<run> folder; swept keys from its key=value folders, numbers "
+                          "from its tables/summary.json (or RUN_ID::SWEPT_JSON::SUMMARY_JSON)")
     col.add_argument("--out", required=True, help="CSV file")
     col.set_defaults(func=_cmd_collect)
 

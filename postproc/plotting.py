@@ -31,6 +31,10 @@ log = logging.getLogger(__name__)
 
 SHORT_TIME = 0.1  #: s, end of the "short durations" window
 FORMATS = ("png", "pdf")
+#: every figure :func:`make_figures` writes (as NAME.png and NAME.pdf), always all of them:
+#: a figure with nothing to draw in a sample is written with a note
+FIGURES = ("fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5a", "fig5b", "fig6a", "fig6b",
+           "fig7a", "fig7b", "energy_budget")
 
 
 class Tables:
@@ -91,7 +95,7 @@ def _window(df: pd.DataFrame, t_max: float) -> pd.DataFrame:
 
 def _axes(title: str, ylabel: str) -> tuple[plt.Figure, plt.Axes]:
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    ax.set_xlabel("time t (s)")
+    ax.set_xlabel("time t [s]")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
@@ -108,7 +112,8 @@ def _finish(ax: plt.Axes, t: Tables, t_max: float) -> None:
 
 def _crown_lines(t: Tables, name: str, title: str, ylabel: str, h_list: list[float],
                  columns: list[tuple[str, str]], t_max: float,
-                 transform: Callable[[pd.DataFrame, str], np.ndarray] | None = None):
+                 transform: Callable[[pd.DataFrame, str], np.ndarray] | None = None,
+                 every: bool = False):
     fig, ax = _axes(title, ylabel)
     drawn = 0
     for h in h_list:
@@ -124,52 +129,59 @@ def _crown_lines(t: Tables, name: str, title: str, ylabel: str, h_list: list[flo
             ax.plot(rows["time"], y, lw=1.0,
                     label=f"{label}, h = {h:g} Rm" if len(h_list) > 1 else label)
             drawn += 1
-    if drawn == 0:
+    if drawn == 0 and not every:
         plt.close(fig)
         log.warning("figure %s: nothing to draw, skipped", name)
         return None
+    if drawn == 0:
+        # still written (every=True), so that every name of FIGURES is a file (a Snakemake target)
+        log.warning("figure %s: nothing to draw in this sample (written empty, with a note)", name)
+        ax.text(0.5, 0.5, "nothing to draw in this sample\n(no such crown or column)",
+                ha="center", va="center", transform=ax.transAxes, color="grey")
     _finish(ax, t, t_max)
     return fig
 
 
-def make_figures(tables_dir: Path, out_dir: Path) -> list[Path]:
-    """Draw every figure; returns the written files."""
+def make_figures(tables_dir: Path, out_dir: Path, every: bool = False) -> list[Path]:
+    """Draw every figure; returns the written files. A figure with nothing to draw in this
+    sample (e.g. no crown at h = 12 Rm) is skipped, or with ``every`` written with a note, so
+    that each name of :data:`FIGURES` is a file."""
     t = Tables(tables_dir)
     out_dir = Path(out_dir)
     s, long_ = t.t_short, t.t_end
     written: list[Path] = []
     specs = [
-        ("fig2a", "Central crown (h = 0): strain and kinetic energy", "energy (J)", [0.0],
+        ("fig2a", "Central crown (h = 0): strain and kinetic energy", "energy [J]", [0.0],
          [("es", "E_s"), ("ek", "E_k")], s, None),
-        ("fig2b", "Kinetic energy of crowns at increasing h", "kinetic energy E_k (J)",
+        ("fig2b", "Kinetic energy of crowns at increasing h", "kinetic energy E_k [J]",
          t.crowns_h(), [("ek", "E_k")], s, None),
-        ("fig3", "Kinetic energy of strongly / weakly loaded particles", "kinetic energy (J)",
+        ("fig3", "Kinetic energy of strongly / weakly loaded particles", "kinetic energy [J]",
          [12.0, 18.0], [("ek_strong_particles", "strongly loaded"),
                         ("ek_weak_particles", "weakly loaded")], s, None),
-        ("fig4a", "Coordination number per crown", "coordination number z (-)", t.crowns_h(),
+        ("fig4a", "Coordination number per crown", "coordination number z [-]", t.crowns_h(),
          [("z", "z")], s, None),
-        ("fig4b", "Coordination number, crown h = 12 Rm", "coordination number z (-)", [12.0],
+        ("fig4b", "Coordination number, crown h = 12 Rm", "coordination number z [-]", [12.0],
          [("z_strong", "strongly loaded"), ("z_weak", "weakly loaded"), ("z", "all")], s, None),
-        ("fig5a", "Contacts, crown h = 12 Rm (short)", "number of contacts (-)", [12.0],
+        ("fig5a", "Contacts, crown h = 12 Rm (short)", "number of contacts [-]", [12.0],
          [("n_contacts", "all"), ("n_strong", "strong"), ("n_weak", "weak")], s, None),
-        ("fig5b", "Contacts, crown h = 12 Rm (long)", "number of contacts (-)", [12.0],
+        ("fig5b", "Contacts, crown h = 12 Rm (long)", "number of contacts [-]", [12.0],
          [("n_contacts", "all"), ("n_strong", "strong"), ("n_weak", "weak")], long_, None),
         ("fig6a", "Cumulative transfers and openings, crown h = 12 Rm (short)",
-         "cumulative number (-)", [12.0],
+         "cumulative number [-]", [12.0],
          [("strong_to_weak_cum", "strong -> weak"), ("weak_to_strong_cum", "weak -> strong"),
           ("openings_cum", "openings")], s, None),
         ("fig6b", "Cumulative transfers and openings, crown h = 12 Rm (long)",
-         "cumulative number (-)", [12.0],
+         "cumulative number [-]", [12.0],
          [("strong_to_weak_cum", "strong -> weak"), ("weak_to_strong_cum", "weak -> strong"),
           ("openings_cum", "openings")], long_, None),
-        ("fig7a", "Coordination number, crown h = 12 Rm (long)", "coordination number z (-)",
+        ("fig7a", "Coordination number, crown h = 12 Rm (long)", "coordination number z [-]",
          [12.0], [("z", "all")], long_, None),
-        ("fig7b", "Share of kinetic energy, crown h = 12 Rm (long)", "share of E_k (%)", [12.0],
+        ("fig7b", "Share of kinetic energy, crown h = 12 Rm (long)", "share of E_k [%]", [12.0],
          [("ek_strong_particles", "strongly loaded"), ("ek_weak_particles", "weakly loaded")],
          long_, _percent),
     ]
     for name, title, ylabel, hs, cols, t_max, transform in specs:
-        fig = _crown_lines(t, name, title, ylabel, hs, cols, t_max, transform)
+        fig = _crown_lines(t, name, title, ylabel, hs, cols, t_max, transform, every)
         if fig is not None:
             written += _save(fig, out_dir, name)
     written += _save(_budget(t), out_dir, "energy_budget")
@@ -185,7 +197,7 @@ def _percent(rows: pd.DataFrame, col: str) -> np.ndarray:
 def _budget(t: Tables) -> plt.Figure:
     """Stacked energy terms vs time; their sum is e_input + e_spring_source - ep_gravity."""
     d = t.sample.sort_values("time")
-    fig, ax = _axes("Energy budget (whole sample)", "energy (J)")
+    fig, ax = _axes("Energy budget (whole sample)", "energy [J]")
     terms = [("ek_projectile", "E_k projectile"), ("ek_material", "E_k material"),
              ("es", "E_s (contacts + walls)"), ("w_friction", "W friction")]
     ax.stackplot(d["time"], *[d[c].to_numpy() for c, _ in terms],

@@ -354,7 +354,8 @@ def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> 
     """Validate the config and every scene it names; return the runs it asks for.
 
     A scene without sweeps gives one run (``run_id`` = scene name). A sweep gives one run per
-    combination of values, ``run_id`` = ``SCENE/sweep/key=value,...`` (last dotted part as key).
+    combination of values, ``run_id`` = ``SCENE/sweep/key=value/key2=value2/...`` (Hive partitions,
+    one folder level per key, the last dotted part as key, in the sweep's order).
     """
     validate_against_schema(config, "config", config_source)
     sweeps = config.get("sweeps") or {}
@@ -375,7 +376,8 @@ def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> 
             source = f"{config_source}: sweeps.{name}"
             for key, value in zip(keys, values):
                 set_dotted(scene, key, value, source)
-            label = ",".join(f"{k.split('.')[-1]}={format_value(v)}" for k, v in zip(keys, values))
+            # Hive partitions: one folder level per swept key (last dotted part), in config order
+            label = "/".join(f"{k.split('.')[-1]}={format_value(v)}" for k, v in zip(keys, values))
             validate_against_schema(scene, "scene", f"{source} ({label})")
             check_semantics(scene, f"{source} ({label})")
             runs.append(Run(f"{name}/sweep/{label}", name, scene, dict(zip(keys, values))))

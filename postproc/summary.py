@@ -153,6 +153,28 @@ def _energy_summary(sdf: pd.DataFrame, params: Mapping[str, Any]) -> dict[str, A
     return out
 
 
+#: unit of every number of summary.json, by dotted path (``crowns[].h``: the key ``h`` of each
+#: entry of the list ``crowns``); written beside the values as ``units`` (:func:`summarise`)
+UNITS: dict[str, str] = {
+    "impact.x": "m", "impact.y": "m", "impact.step": "-", "impact.source": "-",
+    "crowns[].crown": "-", "crowns[].h": "m", "crowns[].ke_peak_time": "s", "crowns[].ke_peak": "J",
+    "crowns[].openings_final": "-", "crowns[].openings_stop_time": "s",
+    "front.speed": "m/s", "front.t0": "s", "front.slope": "s/m", "front.crowns_used": "-",
+    "front.t_crossed": "s",
+    "projectile.penetration": "m", "projectile.v_in": "m/s", "projectile.v_out": "m/s",
+    "projectile.rebound_time": "s", "projectile.restitution_normal": "-",
+    "projectile.restitution_energy": "-",
+    "energy.e_input": "J", "energy.e_projectile_release": "J", "energy.max_excess": "-",
+    "energy.max_excess_uncorrected": "-", "energy.spring_source_max": "-",
+    "energy.w_friction_final": "J", "energy.closure_error": "-", "energy.ke_check": "-",
+}
+
+
+def summary_units(summary: Mapping[str, Any]) -> dict[str, str]:
+    """The :data:`UNITS` of the sections ``summary`` holds."""
+    return {path: unit for path, unit in UNITS.items() if path.split(".")[0].removesuffix("[]") in summary}
+
+
 def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFrame | None,
               params: Mapping[str, Any], impact: ImpactPoint, impact_step: int | None,
               peaks: pd.DataFrame | None = None) -> dict[str, Any]:
@@ -166,4 +188,5 @@ def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFr
         out["projectile"] = _projectile_summary(pdf, impact, impact_step)
     if sdf is not None and "e_total" in sdf:
         out["energy"] = _energy_summary(sdf, params)
+    out["units"] = summary_units(out)
     return out

@@ -2,7 +2,9 @@
 
 Every column of every table is declared once, by the analysis that produces it
 (:mod:`postproc.analysis.base`); the index columns (step, time, crown, ...) by the base module.
-:func:`column_docs` gathers them. The docs are stored in the Parquet schema metadata (key
+:func:`column_docs` gathers them. The docs are stored in each Parquet field's metadata (``unit``,
+``meaning``), in ``DataFrame.attrs`` on a read by plain pandas (schema key ``PANDAS_ATTRS``) and
+in the Parquet schema metadata (key
 ``postproc.columns``, JSON) and generate the tables section of ``postproc/README.md``
 (:func:`markdown_docs`, checked by a test). Files are written through
 :func:`postproc.io.atomic.atomic_write`, so a reader never sees a partial table.
@@ -77,19 +79,44 @@ def projectile_table(df: pd.DataFrame) -> pd.DataFrame:
     return _order(df, "projectile")
 
 
+def table_attrs(df: pd.DataFrame, table: str, extra_metadata: Mapping[str, Any] | None = None
+                ) -> dict[str, Any]:
+    """What ``DataFrame.attrs`` holds after a read: table name, units and meanings per column
+    (from the registry), and the run metadata."""
+    docs = column_docs(table)
+    attrs: dict[str, Any] = {"table": table,
+                             "units": {c: docs[c].unit for c in df.columns},
+                             "meanings": {c: docs[c].meaning for c in df.columns}}
+    if extra_metadata:
+        attrs["run"] = json.loads(json.dumps(dict(extra_metadata), default=str))
+    return attrs
+
+
 def write_parquet(df: pd.DataFrame, path: Path, table: str,
                   extra_metadata: Mapping[str, Any] | None = None) -> None:
-    """Write ``df`` atomically with the column docs in the schema metadata."""
+    """Write ``df`` atomically with the column docs where every reader finds them.
+
+    * each field's own metadata: ``unit`` and ``meaning`` (pyarrow ``schema.field(c).metadata``,
+      Polars, DuckDB and R's arrow see it);
+    * the schema key ``PANDAS_ATTRS``: ``pd.read_parquet(path).attrs`` is
+      ``{"table", "units", "meanings", "run"}`` (:func:`table_attrs`) with plain pandas;
+    * the schema keys ``postproc.table``, ``postproc.columns`` (JSON: column -> unit, meaning)
+      and ``postproc.run``.
+    The pandas schema key (index and dtypes of the writing pandas version) is left out.
+    """
     docs = column_docs(table)
     meta_docs = {c: {"unit": docs[c].unit, "meaning": docs[c].meaning} for c in df.columns}
     arrow = pa.Table.from_pandas(df, preserve_index=False)
+    fields = [f.with_metadata({b"unit": docs[f.name].unit.encode(),
+                               b"meaning": docs[f.name].meaning.encode()}) for f in arrow.schema]
     meta = dict(arrow.schema.metadata or {})
     meta.pop(b"pandas", None)  # keeps the file independent of the pandas version
     meta[b"postproc.table"] = table.encode()
     meta[b"postproc.columns"] = json.dumps(meta_docs, sort_keys=True).encode()
     if extra_metadata:
         meta[b"postproc.run"] = json.dumps(extra_metadata, sort_keys=True, default=str).encode()
-    arrow = arrow.replace_schema_metadata(meta)
+    meta[b"PANDAS_ATTRS"] = json.dumps(table_attrs(df, table, extra_metadata), sort_keys=True).encode()
+    arrow = pa.Table.from_arrays(arrow.columns, schema=pa.schema(fields, metadata=meta))
     atomic_write(Path(path), lambda tmp: pq.write_table(arrow, tmp))
 
 
@@ -112,8 +139,19 @@ def _clean(obj: Any) -> Any:
 
 
 def read_table(path: Path) -> pd.DataFrame:
-    """Read a table written by :func:`write_parquet`."""
-    return pq.read_table(path).to_pandas()
+    """Read a table written by :func:`write_parquet`; ``attrs`` holds its units and meanings
+    (as ``pd.read_parquet`` gives them)."""
+    arrow = pq.read_table(path)
+    df = arrow.to_pandas()
+    meta = arrow.schema.metadata or {}
+    if b"PANDAS_ATTRS" in meta:
+        df.attrs = json.loads(meta[b"PANDAS_ATTRS"])
+    return df
+
+
+def units(df: pd.DataFrame) -> dict[str, str]:
+    """Column -> unit of a table read by :func:`read_table` or ``pd.read_parquet``."""
+    return dict(df.attrs.get("units", {}))
 
 
 def markdown_docs() -> str:

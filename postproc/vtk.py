@@ -19,10 +19,15 @@ the dumps (one frame in memory, the project's :class:`~postproc.analysis.base.Ru
   ``crown``             -      crown of the centre; -1 projectile, -2 beyond the last crown
   ``max_fn``            N      largest grain-grain Fn of the grain (0 without contact, and
                                for the projectile); the force that defines ``loaded``
-  ``n_contacts``        -      grain-grain contacts of the grain
+  ``n_contacts``        -      grain-grain contacts of the grain (projectile and wall
+                               contacts are not counted)
   ``loaded``            -      0 weakly loaded grain (has contacts, max_fn <= mean_fn),
                                1 strongly loaded (max_fn > mean_fn), 2 rattler (no
-                               grain-grain contact; weakly loaded in the tables), -1 projectile
+                               grain-grain contact; weakly loaded in the tables), -1 projectile;
+                               from grain-grain contacts only: a grain touching only the
+                               projectile is a rattler here (see the next two arrays)
+  ``n_projectile_contacts`` -  contacts with the projectile (the projectile: grains it touches)
+  ``max_fn_projectile`` N      largest Fn of those contacts (0 without)
   ====================  =====  ============================================================
 
 * ``contacts_<step>.vtp`` -- the particle centres as points and one line cell per touching
@@ -138,6 +143,7 @@ def particle_arrays(s: FrameState) -> dict[str, np.ndarray]:
     loaded[s.strongly_loaded] = LOADED_STRONG
     loaded[grain & (nc == 0)] = LOADED_RATTLER
     loaded[~grain] = LOADED_PROJECTILE
+    n_proj, fn_proj = projectile_contacts(s)
     return {
         "radius": p.radius,
         "id": p.id.astype(np.int64),
@@ -151,7 +157,25 @@ def particle_arrays(s: FrameState) -> dict[str, np.ndarray]:
         "max_fn": s.max_fn_per_particle,
         "n_contacts": nc.astype(np.int32),
         "loaded": loaded,
+        "n_projectile_contacts": n_proj,
+        "max_fn_projectile": fn_proj,
     }
+
+
+def projectile_contacts(s: FrameState) -> tuple[np.ndarray, np.ndarray]:
+    """Per particle: touching contacts with the projectile (for the projectile: grains touching
+    it), int32; and the largest Fn [N] of those contacts (0 without). ``n_contacts``, ``max_fn``
+    and ``loaded`` count grain-grain contacts only: these arrays show what they leave out."""
+    n = len(s.p)
+    i, j = s.rows
+    proj = ~(s.is_grain[i] & s.is_grain[j])
+    count = (np.bincount(i[proj], minlength=n) + np.bincount(j[proj], minlength=n)).astype(np.int32)
+    fn = np.zeros(n)
+    if proj.any():
+        f = np.asarray(s.geometry["fn"])[proj]
+        np.maximum.at(fn, i[proj], f)
+        np.maximum.at(fn, j[proj], f)
+    return count, fn
 
 
 def particles_polydata(s: FrameState, time: float):

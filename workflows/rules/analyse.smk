@@ -1,54 +1,73 @@
 # analyse.smk -- one pass of the post-processor over the dumps, then figures from the tables.
 
 
-rule analyse:
-    input:
-        run=rules.impact.output.run,
-    output:
-        # summary.json is written last: the tables of the scene's analyses are beside it
-        summary="results/{run}/tables/summary.json",
-    log:
-        "results/{run}/tables/analyse.log",
-    wildcard_constraints:
-        run=FILES_PATTERN,
-    conda:
-        "../envs/postproc.yaml"
-    params:
-        run_dir=input_dir,
-        out=output_dir,
-        analyses=analyses_arg,
-        crown_width=crown_width,
-    shell:
-        "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses}"
-        " --crown-width-rm {params.crown_width} -q > {log} 2>&1"
+# one rule per set of tables (rule `analyse` for the largest): its outputs name every table,
+# so that `snakemake results/demo/tables/crowns.parquet` or a user's rule can ask for one
+for _suffix, _tables, _runs in table_groups(live=False):
+
+    rule:
+        name:
+            f"analyse{_suffix}"
+        input:
+            run="results/{run}/impact/run.json",
+        output:
+            **table_outputs(_tables),
+            # summary.json is written last: the tables of the scene's analyses are beside it
+            summary=report(
+                "results/{run}/tables/summary.json",
+                caption="../report/summary.rst",
+                category="Summary",
+                subcategory="{run}",
+            ),
+        log:
+            "results/{run}/tables/analyse.log",
+        wildcard_constraints:
+            run=_runs,
+        conda:
+            "../envs/postproc.yaml"
+        params:
+            run_dir=input_dir,
+            out=output_dir,
+            analyses=analyses_arg,
+            crown_width=crown_width,
+        shell:
+            "postproc analyse {params.run_dir} --out {params.out} --analyses {params.analyses}"
+            " --crown-width-rm {params.crown_width} > {log} 2>&1"
 
 
 rule figures:
     input:
-        summary=rules.analyse.output.summary,
+        summary="results/{run}/tables/summary.json",
+        crowns="results/{run}/tables/crowns.parquet",
+        sample="results/{run}/tables/sample.parquet",
     output:
-        report(
-            directory("results/{run}/figures"),
-            patterns=["{name}.png"],
-            caption="../report/figures.rst",
-            category="Figures",
-            subcategory="{run}",
-        ),
+        **{
+            name: report(
+                f"results/{{run}}/figures/{name}.png",
+                caption="../report/figures.rst",
+                category="Figures",
+                subcategory="{run}",
+            )
+            for name in FIGURES
+        },
+        pdf=[f"results/{{run}}/figures/{name}.pdf" for name in FIGURES],
     log:
         "results/{run}/figures.log",
     conda:
         "../envs/postproc.yaml"
     params:
         tables=input_dir,
+        out=output_dir,
     shell:
-        "postproc figures {params.tables} --out {output} > {log} 2>&1"
+        "postproc figures {params.tables} --out {params.out} --every > {log} 2>&1"
 
 
 rule sweep_table:
     input:
         sweep_summaries,
     output:
-        "results/{scene}/sweep/summary.csv",
+        table="results/{scene}/sweep/summary.csv",
+        units="results/{scene}/sweep/summary.units.json",
     log:
         "results/{scene}/sweep/collect.log",
     conda:
@@ -56,4 +75,4 @@ rule sweep_table:
     params:
         runs=sweep_items,
     shell:
-        "postproc collect {params.runs} --out {output} > {log} 2>&1"
+        "postproc collect {params.runs} --out {output.table} > {log} 2>&1"

@@ -10,7 +10,9 @@ sys.path.insert(0, workflow.basedir)
 # rules call the `postproc` of the interpreter that runs this workflow (.venv)
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
+from postproc.analysis.base import REGISTRY, tables
 from postproc.liggghts import prefix_shell
+from postproc.plotting import FIGURES
 from postproc.scene import (
     SceneError,
     deposit_key,
@@ -25,7 +27,36 @@ from postproc.scene import (
     wants_figures,
 )
 
-SCENE_DIR = Path(workflow.basedir) / "workflows" / "scenes"
+BASEDIR = Path(workflow.basedir).resolve()
+SCENE_DIR = BASEDIR / "workflows" / "scenes"
+
+
+def own(path):
+    """A file of the workflow itself (under workflow.basedir) as Snakemake should name it:
+    relative to the working directory when the workflow is run from its own folder, else
+    absolute (run from any folder, or as a module)."""
+    full = BASEDIR / path
+    try:
+        return str(full.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(full)
+
+
+def in_basedir(wildcards):
+    """The folder the LIGGGHTS decks run in: their ``include decks/...`` lines are relative."""
+    return str(BASEDIR)
+
+
+def abs_output_dir(wildcards, output):
+    """The run's folder (of the output ``run``, else of the first output), absolute: the decks
+    run in :func:`in_basedir`."""
+    first = output.get("run", output[0]) if hasattr(output, "get") else output[0]
+    return os.path.abspath(Path(first).parent)
+
+
+def abs_input(wildcards, input):
+    """The rule's input ``restart``, absolute."""
+    return os.path.abspath(input.restart)
 
 
 def _deposit_owners():
@@ -104,7 +135,7 @@ def deck_inputs(deck):
         if path in found:
             continue
         found.add(path)
-        text = Path(path).read_text()
+        text = (BASEDIR / path).read_text()
         values = {}
         for name, value in _SWITCH.findall(text):
             values.setdefault(name, set()).add(f"decks/{value}.lig")
@@ -116,8 +147,31 @@ def deck_inputs(deck):
     return sorted(found)
 
 
-DEPOSIT_DECKS = deck_inputs("decks/deposit.lig")
-IMPACT_DECKS = deck_inputs("decks/impact.lig")
+DEPOSIT_DECKS = [own(p) for p in deck_inputs("decks/deposit.lig")]
+IMPACT_DECKS = [own(p) for p in deck_inputs("decks/impact.lig")]
+
+
+def scene_tables(scene):
+    """The tables (names) the scene's analyses write, besides summary.json."""
+    analyses = table_analyses(scene)
+    return [t for t in tables() if any(REGISTRY[a].columns.get(t) for a in analyses)]
+
+
+def table_groups(live):
+    """``(rule name suffix, tables, run-id pattern)`` for the runs of one mode grouped by the
+    tables they write: one rule per group (its outputs name every table, so that each table is
+    a target); the largest group's suffix is empty (rules ``live`` and ``analyse``)."""
+    groups = {}
+    for run_id, run in RUNS.items():
+        if is_live(run.scene) == live:
+            groups.setdefault(tuple(scene_tables(run.scene)), []).append(run_id)
+    order = sorted(groups, key=lambda t: (-len(t), t))
+    return [("" if i == 0 else "_" + "_".join(t), t, names_pattern(groups[t])) for i, t in enumerate(order)]
+
+
+def table_outputs(names):
+    """Named outputs ``{table: results/{run}/tables/TABLE.parquet}``."""
+    return {t: f"results/{{run}}/tables/{t}.parquet" for t in names}
 
 
 def in_report(path, caption, category):
@@ -182,24 +236,34 @@ def sweep_summaries(wildcards):
 
 
 def sweep_items(wildcards):
-    """RUN_ID::SWEPT_JSON::SUMMARY arguments of `postproc collect`, quoted for the shell."""
-    items = []
-    for run in RUNS.values():
-        if run.scene_name == wildcards.scene and run.swept:
-            swept = json.dumps(run.swept, separators=(",", ":"))
-            items.append(f"'{run.run_id}::{swept}::results/{run.run_id}/tables/summary.json'")
-    return " ".join(items)
+    """The impact folders of the scene's sweep runs, the arguments of `postproc collect`
+    (swept keys from their key=value folders, numbers from their summary.json)."""
+    return " ".join(
+        f"'results/{run.run_id}/impact'"
+        for run in RUNS.values()
+        if run.scene_name == wildcards.scene and run.swept
+    )
+
+
+def vtk_outputs():
+    """The VTK collections and files of rule vtk (postproc/vtk.py)."""
+    return {name: f"results/{{run}}/vtk/{name}" for name in VTK_FILES}
+
+
+VTK_FILES = ("particles.pvd", "contacts.pvd", "crowns.vtp", "walls.vtp")
 
 
 def final_targets():
-    """Tables of every run; figures only where the scene's analyses feed them; sweep tables."""
+    """Tables of every run; figures only where the scene's analyses feed them; VTK and
+    pictures where the scene asks for them; sweep tables. Every one a named file."""
     targets = []
     for run_id, run in RUNS.items():
         targets.append(f"results/{run_id}/tables/summary.json")
+        targets += [f"results/{run_id}/tables/{t}.parquet" for t in scene_tables(run.scene)]
         if wants_figures(run.scene):
-            targets.append(f"results/{run_id}/figures")
+            targets += [f"results/{run_id}/figures/{name}.png" for name in FIGURES]
         if "vtk" in run.scene["analyses"]:
-            targets.append(f"results/{run_id}/vtk")
+            targets += [f"results/{run_id}/vtk/{name}" for name in VTK_FILES]
         if {"vtk", "render"} & set(run.scene["analyses"]):
             targets.append(f"results/{run_id}/render")
     targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]

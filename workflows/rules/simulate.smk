@@ -15,10 +15,14 @@ rule deposit:
         "../envs/simulate.yaml"
     params:
         out=output_dir,
+        out_abs=abs_output_dir,
+        base=in_basedir,
         vars=deposit_args,
         liggghts=liggghts_command,
     shell:
-        "{params.liggghts} -in decks/deposit.lig -var OUT {params.out} {params.vars} > {log} 2>&1"
+        # the decks run in the workflow's folder (their includes are relative to it)
+        "(cd {params.base} && {params.liggghts} -in decks/deposit.lig -var OUT {params.out_abs}"
+        " {params.vars}) > {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.dep} >> {log} 2>&1"
 
 
@@ -37,47 +41,64 @@ rule impact:
     threads: RANKS
     params:
         out=output_dir,
+        out_abs=abs_output_dir,
+        restart=abs_input,
+        base=in_basedir,
         vars=impact_args,
         liggghts=liggghts_command,
     shell:
         # postproc checkpoint resumes a killed run from its latest complete checkpoint
-        # (or clears the folder for a fresh start) and prints the matching -var arguments
-        "{params.liggghts} -in decks/impact.lig -var OUT {params.out}"
-        " $(postproc checkpoint {params.out} --fallback {input.restart} --key='{params.vars}'"
-        " --decks {input.decks})"
-        " {params.vars} > {log} 2>&1"
+        # (or clears the folder for a fresh start) and prints the matching -var arguments;
+        # the decks run in the workflow's folder (their includes are relative to it)
+        "ARGS=$(postproc checkpoint {params.out_abs} --fallback {params.restart} --key='{params.vars}'"
+        " --decks {input.decks}) > {log} 2>&1"
+        " && (cd {params.base} && {params.liggghts} -in decks/impact.lig -var OUT {params.out_abs}"
+        " $ARGS {params.vars}) >> {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
 
 
 # the live mode: the same deck stepped by the post-processor, every step analysed in memory;
 # its tables come out of the run itself (no dump, no analyse rule)
-rule live:
-    input:
-        restart=deposit_restart,
-        decks=IMPACT_DECKS,
-    output:
-        run="results/{run}/impact/run.json",
-        summary="results/{run}/tables/summary.json",
-    log:
-        "results/{run}/impact/liggghts.log",
-    wildcard_constraints:
-        run=LIVE_PATTERN,
-    conda:
-        "../envs/simulate.yaml"
-    threads: 2
-    params:
-        out=output_dir,
-        tables=tables_dir,
-        vars=impact_args,
-        analyses=analyses_arg,
-        table_every=table_every,
-        crown_width=crown_width,
-        workers=live_workers,
-    shell:
-        "postproc live --tables {params.tables} --analyses {params.analyses}"
-        " --table-every {params.table_every} --crown-width-rm {params.crown_width}"
-        " --scene-name {wildcards.run} --workers {params.workers} --"
-        " -var OUT {params.out}"
-        " $(postproc checkpoint {params.out} --fallback {input.restart} --key='{params.vars}'"
-        " --decks {input.decks} --live)"
-        " {params.vars} > {log} 2>&1"
+for _suffix, _tables, _runs in table_groups(live=True):
+
+    rule:
+        name:
+            f"live{_suffix}"
+        input:
+            restart=deposit_restart,
+            decks=IMPACT_DECKS,
+        output:
+            **table_outputs(_tables),
+            run="results/{run}/impact/run.json",
+            summary=report(
+                "results/{run}/tables/summary.json",
+                caption="../report/summary.rst",
+                category="Summary",
+                subcategory="{run}",
+            ),
+        log:
+            "results/{run}/impact/liggghts.log",
+        wildcard_constraints:
+            run=_runs,
+        conda:
+            "../envs/simulate.yaml"
+        threads: 2
+        params:
+            out_abs=abs_output_dir,
+            restart=abs_input,
+            base=in_basedir,
+            tables=tables_dir,
+            vars=impact_args,
+            analyses=analyses_arg,
+            table_every=table_every,
+            crown_width=crown_width,
+            workers=live_workers,
+        shell:
+            # postproc live runs the deck in the workflow's folder (its includes are relative)
+            "ARGS=$(postproc checkpoint {params.out_abs} --fallback {params.restart}"
+            " --key='{params.vars}' --decks {input.decks} --live) > {log} 2>&1"
+            " && TABLES=$(realpath -m {params.tables})"
+            " && (cd {params.base} && postproc live --tables $TABLES --analyses {params.analyses}"
+            " --table-every {params.table_every} --crown-width-rm {params.crown_width}"
+            " --scene-name {wildcards.run} --workers {params.workers} --"
+            " -var OUT {params.out_abs} $ARGS {params.vars}) >> {log} 2>&1"

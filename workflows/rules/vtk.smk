@@ -5,16 +5,18 @@ rule vtk:
     input:
         run=rules.impact.output.run,
     output:
-        directory("results/{run}/vtk"),
+        # the collections ParaView opens (the per-frame .vtp files they list are beside them)
+        **vtk_outputs(),
     log:
         "results/{run}/vtk.log",
     conda:
         "../envs/vtk.yaml"
     params:
         run_dir=input_dir,
+        out=output_dir,
         crown_width=crown_width,
     shell:
-        "postproc vtk {params.run_dir} --out {output} --crown-width-rm {params.crown_width} -q > {log} 2>&1"
+        "postproc vtk {params.run_dir} --out {params.out} --crown-width-rm {params.crown_width} > {log} 2>&1"
 
 
 # snapshots before the impact, at the kinetic-energy peak of crown 1 (found in one
