@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import re
 import subprocess
 from datetime import datetime, timezone
@@ -80,7 +81,8 @@ def liggghts_version(log_path: Path | None = None, binary: str = "liggghts") -> 
             lines = [line for _, line in zip(range(20), handle)]
     if not any(_VERSION.search(line) for line in lines):
         try:
-            lines = subprocess.run([binary, "-h"], capture_output=True, text=True,
+            # -log none: `liggghts -h` would otherwise leave a log.liggghts in the working folder
+            lines = subprocess.run([binary, "-log", "none", "-h"], capture_output=True, text=True,
                                    timeout=30).stdout.splitlines()[:5]
         except (OSError, subprocess.TimeoutExpired) as exc:
             raise RunInfoError(f"cannot run '{binary} -h' to read the LIGGGHTS version: {exc}") from exc
@@ -136,6 +138,22 @@ def loop_time(log_path: Path) -> tuple[float, int]:
     return sum(float(t) for t, _ in loops), max((int(n) for _, n in loops), default=0)
 
 
+def relative_paths(run_dir: Path, params: dict[str, Any], units: dict[str, str],
+                   effects: list[str]) -> tuple[dict[str, Any], list[str]]:
+    """Path parameters (unit ``path``: OUT, DEPOSIT) relative to the run folder, and the run
+    folder in the effect lines as ``.``: run.json stays right when the results are moved.
+    A relative value in params.txt is relative to the folder LIGGGHTS ran in, the current one."""
+    root = Path(run_dir).resolve()
+    out_value = str(params.get("OUT", ""))
+    params = dict(params)
+    for name, unit in units.items():
+        if unit == "path" and isinstance(params.get(name), str) and params[name]:
+            params[name] = os.path.relpath(Path(params[name]).resolve(), root)
+    if out_value:
+        effects = [line.replace(out_value.rstrip("/") + "/", "./") for line in effects]
+    return params, effects
+
+
 def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
                    extra: dict[str, Any] | None = None, check_finished: bool = True) -> Path:
     """Write ``run_dir/run.json`` from the deck's ``params.txt`` and ``log.liggghts``.
@@ -159,6 +177,7 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
     """
     run_dir = Path(run_dir)
     params, units, effects = parse_params(run_dir / PARAMS)
+    params, effects = relative_paths(run_dir, params, units, effects)
     if check_finished:
         require_finished(run_dir, str(params.get("PHASE", "")))
     info: dict[str, Any] = {

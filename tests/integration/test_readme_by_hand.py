@@ -4,6 +4,7 @@ impact deck's clear error when the sample asked for is larger than the deposit."
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -54,6 +55,10 @@ def test_by_hand_block_runs_on_a_fresh_clone(tmp_path: Path) -> None:
                  "figures/fig2a.png", "vtk/particles.pvd", "vtk/contacts.pvd"):
         assert (v30 / name).is_file(), name
     assert (clone / "results/manual/dep40/log.liggghts").is_file()
+    # run.json: paths relative to the run folder (the results can be moved)
+    info = json.loads((v30 / "run.json").read_text())
+    assert info["params"]["OUT"] == "." and info["params"]["DEPOSIT"] == "../dep40/deposit.restart"
+    assert (clone / "results/manual/runs.csv").is_file() and (clone / "results/manual/runs.units.json").is_file()
     crowns = pd.read_parquet(v30 / "tables/crowns.parquet")
     assert crowns.attrs["units"]["time"] == "s"
 

@@ -372,3 +372,25 @@ def test_default_ke_peak_time_from_frames_equals_the_tables(run):
     summary = json.loads((run["tables"] / "summary.json").read_text())
     assert t == summary["crowns"][1]["ke_peak_time"]
     assert 0.0 < t < float(opened.steps[-1] * run["dt"])  # during the impact, not the release
+
+
+def test_projectile_contact_arrays_count_what_n_contacts_leaves_out(run):
+    """n_contacts / max_fn / loaded are grain-grain only; n_projectile_contacts and
+    max_fn_projectile beside them count the contacts with the projectile."""
+    sample = pd.read_parquet(run["tables"] / "sample.parquet").set_index("step")
+    seen = 0
+    for row in run["files"].itertuples():
+        m = pv.read(run["vtk"] / row.particles)
+        mc = pv.read(run["vtk"] / row.contacts)
+        n_proj = np.asarray(m.point_data["n_projectile_contacts"])
+        fn_proj = np.asarray(m.point_data["max_fn_projectile"])
+        is_proj = np.asarray(m.point_data["type"]) == 2
+        s = sample.loc[row.step]
+        # each projectile contact is counted once on the projectile and once on its grain
+        assert n_proj[is_proj].sum() == s.n_projectile_contacts == n_proj[~is_proj].sum()
+        assert ((fn_proj > 0) <= (n_proj > 0)).all()
+        if mc.n_cells and s.n_projectile_contacts:
+            fn = np.asarray(mc.cell_data["fn"])[np.asarray(mc.cell_data["projectile"]) == 1]
+            assert np.isclose(fn_proj[is_proj].max(), fn.max(), rtol=1e-12)
+            seen += 1
+    assert seen > 0

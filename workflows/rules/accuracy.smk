@@ -6,7 +6,7 @@
 # Timed jobs (impact, analyse) take both cores, so they run one at a time and their
 # benchmark files are not skewed by a second job of this study (the machine may still be shared).
 
-sys.path.insert(0, str(Path(workflow.basedir) / "workflows" / "scripts"))
+sys.path.insert(0, str(BASEDIR / "workflows" / "scripts"))
 
 from accuracy_plan import report_outputs, workflow_study
 

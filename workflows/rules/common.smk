@@ -6,7 +6,10 @@ import re
 import sys
 from pathlib import Path
 
-sys.path.insert(0, workflow.basedir)
+# the workflow's own folder: two levels above this file (workflow.basedir is the *user's*
+# Snakefile folder when this workflow is used as a module)
+BASEDIR = Path(workflow.current_basedir).resolve().parents[1]
+sys.path.insert(0, str(BASEDIR))
 # rules call the `postproc` of the interpreter that runs this workflow (.venv)
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
@@ -27,7 +30,6 @@ from postproc.scene import (
     wants_figures,
 )
 
-BASEDIR = Path(workflow.basedir).resolve()
 SCENE_DIR = BASEDIR / "workflows" / "scenes"
 
 
