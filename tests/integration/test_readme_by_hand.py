@@ -58,12 +58,14 @@ def test_by_hand_block_runs_on_a_fresh_clone(tmp_path: Path) -> None:
     # run.json: paths relative to the run folder (the results can be moved)
     info = json.loads((v30 / "run.json").read_text())
     assert info["params"]["OUT"] == "." and info["params"]["DEPOSIT"] == "../dep40/deposit.restart"
-    assert (clone / "results/manual/runs.csv").is_file() and (clone / "results/manual/runs.units.json").is_file()
+    assert (clone / "results/manual/runs.csv").is_file()
+    assert (clone / "results/manual/runs.units.json").is_file()
     crowns = pd.read_parquet(v30 / "tables/crowns.parquet")
     assert crowns.attrs["units"]["time"] == "s"
 
 
-def test_impact_larger_than_its_deposit_stops_with_a_sentence(small_deposit: Path, tmp_path: Path) -> None:
+def test_impact_larger_than_its_deposit_stops_with_a_sentence(small_deposit: Path,
+                                                              tmp_path: Path) -> None:
     """Without the deposit's L_RM/D_RM the impact deck's defaults (100 x 50 Rm) do not fit in
     the 40 x 20 Rm deposit: a clear ERROR line, not LIGGGHTS's `Lost atoms`."""
     proc = run_deck("decks/impact.lig", tmp_path / "long", check=False,

@@ -92,7 +92,8 @@ def test_module_real_run_and_report(user_dir: Path) -> None:
     value, unit = (user_dir / "mine" / "ek_max.txt").read_text().split()
     assert float(value) > 0 and unit == "J"
     report = user_dir / "report.zip"
-    proc = _snakemake(user_dir, "--report", str(report), "mine/ek_max.txt", "results/demo/figures/fig2a.png")
+    proc = _snakemake(user_dir, "--report", str(report), "mine/ek_max.txt",
+                      "results/demo/figures/fig2a.png")
     assert proc.returncode == 0, proc.stderr[-3000:]
     with zipfile.ZipFile(report) as z:
         names = z.namelist()

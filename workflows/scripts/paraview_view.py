@@ -27,8 +27,21 @@ import os
 import sys
 
 from paraview.simple import (  # noqa: F401  (pvpython)
-    ColorBy, CreateView, GetColorTransferFunction, GetScalarBar, Glyph, Hide, PVDReader,
-    Render, SaveScreenshot, SetActiveView, Show, Text, Threshold, Transform, XMLPolyDataReader,
+    ColorBy,
+    CreateView,
+    GetColorTransferFunction,
+    GetScalarBar,
+    Glyph,
+    Hide,
+    PVDReader,
+    Render,
+    SaveScreenshot,
+    SetActiveView,
+    Show,
+    Text,
+    Threshold,
+    Transform,
+    XMLPolyDataReader,
 )
 
 LIFT = 0.5  #: [m] chains drawn this far above the grain centres (largest grain radius 0.41 m)
