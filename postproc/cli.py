@@ -147,7 +147,7 @@ def _cmd_render(args: argparse.Namespace) -> int:
                          tables_dir=Path(args.tables) if args.tables else None,
                          movie=args.movie, movie_frames=args.movie_frames,
                          window_size=(args.width, args.height),
-                         crown_width_rm=args.crown_width_rm)
+                         crown_width_rm=args.crown_width_rm, value_max=args.vmax)
     for path in written:
         log.info("wrote %s", path)
     return 0
@@ -260,6 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
                                      "of crown 1, last frame)")
     ren.add_argument("--color", choices=("speed", "ek"), default="speed",
                      help="particle colour: speed [m/s] or kinetic energy [J] (log)")
+    ren.add_argument("--vmax", type=float, default=None,
+                     help="top of the grains' colour range (default: 5 m/s for speed, the same in "
+                          "every run; for ek the decade above the largest value); faster grains "
+                          "in orange")
     ren.add_argument("--tables", help="tables folder (crowns.parquet) for the KE peak of crown 1")
     ren.add_argument("--movie", choices=("gif",), help="also an animated GIF (Pillow)")
     ren.add_argument("--movie-frames", type=int, default=60, help="GIF frames (60)")

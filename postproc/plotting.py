@@ -95,7 +95,7 @@ def _window(df: pd.DataFrame, t_max: float) -> pd.DataFrame:
 
 def _axes(title: str, ylabel: str) -> tuple[plt.Figure, plt.Axes]:
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
-    ax.set_xlabel("time t [s]")
+    ax.set_xlabel("time t (s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
@@ -151,32 +151,32 @@ def make_figures(tables_dir: Path, out_dir: Path, every: bool = False) -> list[P
     s, long_ = t.t_short, t.t_end
     written: list[Path] = []
     specs = [
-        ("fig2a", "Central crown (h = 0): strain and kinetic energy", "energy [J]", [0.0],
+        ("fig2a", "Central crown (h = 0): strain and kinetic energy", "energy (J)", [0.0],
          [("es", "E_s"), ("ek", "E_k")], s, None),
-        ("fig2b", "Kinetic energy of crowns at increasing h", "kinetic energy E_k [J]",
+        ("fig2b", "Kinetic energy of crowns at increasing h", "kinetic energy E_k (J)",
          t.crowns_h(), [("ek", "E_k")], s, None),
-        ("fig3", "Kinetic energy of strongly / weakly loaded particles", "kinetic energy [J]",
+        ("fig3", "Kinetic energy of strongly / weakly loaded particles", "kinetic energy (J)",
          [12.0, 18.0], [("ek_strong_particles", "strongly loaded"),
                         ("ek_weak_particles", "weakly loaded")], s, None),
-        ("fig4a", "Coordination number per crown", "coordination number z [-]", t.crowns_h(),
+        ("fig4a", "Coordination number per crown", "coordination number z (-)", t.crowns_h(),
          [("z", "z")], s, None),
-        ("fig4b", "Coordination number, crown h = 12 Rm", "coordination number z [-]", [12.0],
+        ("fig4b", "Coordination number, crown h = 12 Rm", "coordination number z (-)", [12.0],
          [("z_strong", "strongly loaded"), ("z_weak", "weakly loaded"), ("z", "all")], s, None),
-        ("fig5a", "Contacts, crown h = 12 Rm (short)", "number of contacts [-]", [12.0],
+        ("fig5a", "Contacts, crown h = 12 Rm (short)", "number of contacts (-)", [12.0],
          [("n_contacts", "all"), ("n_strong", "strong"), ("n_weak", "weak")], s, None),
-        ("fig5b", "Contacts, crown h = 12 Rm (long)", "number of contacts [-]", [12.0],
+        ("fig5b", "Contacts, crown h = 12 Rm (long)", "number of contacts (-)", [12.0],
          [("n_contacts", "all"), ("n_strong", "strong"), ("n_weak", "weak")], long_, None),
         ("fig6a", "Cumulative transfers and openings, crown h = 12 Rm (short)",
-         "cumulative number [-]", [12.0],
+         "cumulative number (-)", [12.0],
          [("strong_to_weak_cum", "strong -> weak"), ("weak_to_strong_cum", "weak -> strong"),
           ("openings_cum", "openings")], s, None),
         ("fig6b", "Cumulative transfers and openings, crown h = 12 Rm (long)",
-         "cumulative number [-]", [12.0],
+         "cumulative number (-)", [12.0],
          [("strong_to_weak_cum", "strong -> weak"), ("weak_to_strong_cum", "weak -> strong"),
           ("openings_cum", "openings")], long_, None),
-        ("fig7a", "Coordination number, crown h = 12 Rm (long)", "coordination number z [-]",
+        ("fig7a", "Coordination number, crown h = 12 Rm (long)", "coordination number z (-)",
          [12.0], [("z", "all")], long_, None),
-        ("fig7b", "Share of kinetic energy, crown h = 12 Rm (long)", "share of E_k [%]", [12.0],
+        ("fig7b", "Share of kinetic energy, crown h = 12 Rm (long)", "share of E_k (%)", [12.0],
          [("ek_strong_particles", "strongly loaded"), ("ek_weak_particles", "weakly loaded")],
          long_, _percent),
     ]
@@ -197,7 +197,7 @@ def _percent(rows: pd.DataFrame, col: str) -> np.ndarray:
 def _budget(t: Tables) -> plt.Figure:
     """Stacked energy terms vs time; their sum is e_input + e_spring_source - ep_gravity."""
     d = t.sample.sort_values("time")
-    fig, ax = _axes("Energy budget (whole sample)", "energy [J]")
+    fig, ax = _axes("Energy budget (whole sample)", "energy (J)")
     terms = [("ek_projectile", "E_k projectile"), ("ek_material", "E_k material"),
              ("es", "E_s (contacts + walls)"), ("w_friction", "W friction")]
     ax.stackplot(d["time"], *[d[c].to_numpy() for c, _ in terms],

@@ -4,12 +4,17 @@
 [--movie gif]`` writes ``snapshot_<step>.png`` for each requested time (the nearest dump frame)
 and, with ``--movie gif``, ``movie.gif``.
 
-* Particles: flat discs of their true radius, coloured by speed [m/s] (linear, 0 .. the largest
-  grain speed of the pictures; the projectile saturates) or kinetic energy [J] (log, 6 decades
-  below the largest grain value); one colour range for all pictures of a call, taken from the
-  snapshot frames (GIF frames use the same range).
-* Force chains: one quad per touching contact from centre to centre, width 0.8 Rm x Fn / max Fn
-  of the pictured frames, coloured by Fn [N] (projectile contacts included).
+* Grains: flat discs of their true radius, coloured by speed [m/s] on a fixed range,
+  0 .. :data:`SPEED_RANGE` = 5 m/s in every picture and run (``--vmax`` to change it; faster
+  grains in orange, the "above" box of the colour bar), or by kinetic energy [J] (log, 6
+  decades below the decade above the largest grain value). The colour bars have round labels
+  (fifths of a round top value).
+* The projectile: a red disc with a black rim, drawn above the chains, its speed in the title.
+* Force chains: one quad per touching contact from centre to centre, width 0.8 Rm x Fn / top,
+  coloured by Fn [N] on 0 .. top, the round value (1, 2, 2.5, 5 x 10^k) at or above the
+  largest Fn of the pictured frames (projectile contacts included).
+* Units in parentheses everywhere, as in the figures (VTK's colour bar shows [..] as (..)).
+* No VTK warning in the log: without an X server VTK renders off-screen by itself.
 * Crown outlines (thin black, from :func:`postproc.vtk.crowns_polydata`) and walls (thick grey).
 * View from +z, parallel projection, axes in m, colour bars with units, a title with t and step.
 
@@ -51,6 +56,48 @@ def _particle_cmap():
     return ListedColormap(matplotlib.colormaps["Blues"](np.linspace(0.25, 1.0, 256)))
 
 
+#: default top of the speed colour range [m/s]: the same in every picture and run (grains
+#: faster than it take the over-range colour, marked on the colour bar)
+SPEED_RANGE = 5.0
+OVER_COLOR = "orange"  #: grains above the colour range
+PROJECTILE_COLOR = "red"  #: the projectile: a red disc with a black rim, not in the colour map
+N_LABELS = 6  #: colour bar labels: 0, 1/5, ..., 1 of a round top value
+
+
+def nice_ceil(value: float) -> float:
+    """The smallest of 1, 2, 2.5, 5 x 10^k at least ``value`` (> 0): a top value whose fifths
+    are round colour-bar labels."""
+    if not np.isfinite(value) or value <= 0:
+        return 1.0
+    exp = np.floor(np.log10(value))
+    for m in (1.0, 2.0, 2.5, 5.0, 10.0):
+        top = m * 10.0 ** exp
+        if top >= value * (1 - 1e-12):
+            return float(top)
+    return float(10.0 ** (exp + 1))
+
+
+def round_axis(lo: float, hi: float, ticks: int = 6) -> tuple[float, float, int]:
+    """``(lo', hi', n)``: the multiples of a round step (1, 2, 2.5, 5 x 10^k, about ``ticks``
+    labels) nearest inside [lo, hi], and the number of labels from lo' to hi'."""
+    step = nice_ceil((hi - lo) / max(1, ticks - 1))
+    if step / 2 >= (hi - lo) / max(1, ticks):  # keep at least ``ticks - 1`` labels inside
+        step = nice_ceil(step / 2.5)
+    lo_r, hi_r = np.ceil(lo / step - 1e-9) * step, np.floor(hi / step + 1e-9) * step
+    return float(lo_r) + 0.0, float(hi_r) + 0.0, int(round((hi_r - lo_r) / step)) + 1
+
+
+def _quiet_vtk() -> None:
+    """No VTK warning on stderr (render.log): without an X server VTK warns ``bad X server
+    connection`` and renders off-screen anyway."""
+    try:
+        from vtkmodules.vtkCommonCore import vtkLogger, vtkObject
+    except ImportError:  # pragma: no cover
+        return
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
+    vtkObject.GlobalWarningDisplayOff()
+
+
 def _atomic_png(image: np.ndarray, path: Path) -> Path:
     from PIL import Image
 
@@ -80,14 +127,17 @@ def chain_quads(s: FrameState, fn_max: float, width: float):
     return quads
 
 
-def disc_glyphs(s: FrameState, values: np.ndarray, name: str):
-    """Flat discs (radius 1 disc scaled by ``radius``) at the particle centres."""
+def disc_glyphs(s: FrameState, values: np.ndarray, name: str, keep: np.ndarray | None = None,
+                z: float = 0.0):
+    """Flat discs (radius 1 disc scaled by ``radius``) at the particle centres (``keep``: a
+    mask of the particles drawn)."""
     import pyvista as pv
 
     p = s.p
-    pts = pv.PolyData(np.column_stack([p.x, p.y, np.zeros(len(p))]))
-    pts.point_data["radius"] = p.radius
-    pts.point_data[name] = values
+    keep = np.ones(len(p), dtype=bool) if keep is None else keep
+    pts = pv.PolyData(np.column_stack([p.x[keep], p.y[keep], np.full(int(keep.sum()), z)]))
+    pts.point_data["radius"] = p.radius[keep]
+    pts.point_data[name] = values[keep]
     disc = pv.Disc(center=(0, 0, 0), inner=0.0, outer=1.0, normal=(0, 0, 1), r_res=1, c_res=32)
     return pts.glyph(geom=disc, scale="radius", factor=1.0, orient=False)
 
@@ -139,32 +189,48 @@ class Scene:
         self.chain_width = CHAIN_WIDTH_RM * rm
         xmin, xmax, ymin, ymax = sample_extent(ctx)
         self.bounds = (xmin - rm, xmax + rm, ymin - rm, ymax + 4 * rm)
+        # the axes run between multiples of a round tick step: every tick label is round
+        (x0, x1, self.n_xlabels), (y0, y1, self.n_ylabels) = (
+            round_axis(xmin - rm, xmax + rm), round_axis(ymin - rm, ymax + 4 * rm))
+        self.axes_bounds = (x0, x1, y0, y1)
 
     def image(self, s: FrameState) -> np.ndarray:
         import pyvista as pv
 
         pl = pv.Plotter(off_screen=True, window_size=list(self.window_size))
         pl.set_background(BACKGROUND)
-        name = "speed [m/s]" if self.color == "speed" else "kinetic energy [J]"
+        grain = s.is_grain
         vals = _values(s, self.color)
-        bar = dict(title=name, vertical=True, position_x=0.88, position_y=0.1, height=0.8,
-                   width=0.04, color="black", title_font_size=14, label_font_size=12,
-                   fmt="%.2g")
+        label_fmt = "%.3g"
         if self.color == "speed":
-            pl.add_mesh(disc_glyphs(s, vals, name), scalars=name, cmap=_particle_cmap(),
-                        clim=(0.0, self.vmax), scalar_bar_args=bar, lighting=False)
+            name = f"grain speed (m/s), 0-{self.vmax:g}"
+            clim, log_scale, shown = (0.0, self.vmax), False, vals
         else:
             floor = self.vmax * 1e-6
-            pl.add_mesh(disc_glyphs(s, np.maximum(vals, floor), name), scalars=name,
-                        cmap=_particle_cmap(), clim=(floor, self.vmax), log_scale=True,
+            name = "grain kinetic energy (J)"
+            clim, log_scale, shown = (floor, self.vmax), True, np.maximum(vals, floor)
+        bar = dict(title=name, vertical=True, position_x=0.88, position_y=0.1, height=0.8,
+                   width=0.04, color="black", title_font_size=14, label_font_size=12,
+                   fmt=label_fmt, n_labels=N_LABELS, above_label="above")
+        if grain.any():
+            pl.add_mesh(disc_glyphs(s, shown, name, grain), scalars=name, cmap=_particle_cmap(),
+                        clim=clim, log_scale=log_scale, above_color=OVER_COLOR,
                         scalar_bar_args=bar, lighting=False)
         quads = chain_quads(s, self.fn_max, self.chain_width)
         if quads is not None:
-            fbar = dict(title="Fn [N]", vertical=True, position_x=0.02, position_y=0.1,
+            fbar = dict(title="Fn (N)", vertical=True, position_x=0.02, position_y=0.1,
                         height=0.8, width=0.04, color="black", title_font_size=14,
-                        label_font_size=12, fmt="%.2g")
+                        label_font_size=12, fmt="%.3g", n_labels=N_LABELS)
             pl.add_mesh(quads, scalars="fn", cmap="YlOrRd", clim=(0.0, self.fn_max),
                         scalar_bar_args=fbar, lighting=False)
+        if (~grain).any():
+            # the projectile: its own colour, a black rim, above the chains
+            proj = disc_glyphs(s, vals, "projectile", ~grain, z=2e-3 * self.chain_width)
+            pl.add_mesh(proj, color=PROJECTILE_COLOR, lighting=False, show_scalar_bar=False)
+            rim = proj.extract_feature_edges(boundary_edges=True, feature_edges=False,
+                                             manifold_edges=False, non_manifold_edges=False)
+            pl.add_mesh(rim.translate((0.0, 0.0, 1e-3 * self.chain_width)), color="black",
+                        line_width=2, lighting=False)
         lift = np.array([0.0, 0.0, 2e-3 * self.chain_width])
         if self.crowns.n_points:
             pl.add_mesh(self.crowns.translate(lift), color="black", line_width=1.5,
@@ -173,12 +239,16 @@ class Scene:
             pl.add_mesh(self.walls.translate(lift), color="dimgray", line_width=5,
                         lighting=False)
         t = s.step * self.ctx.dt
-        pl.add_text(f"t = {t:.4f} s  (step {s.step})", position="upper_edge", font_size=12,
+        pv_speed = float(np.hypot(s.p.vx[~grain], s.p.vy[~grain]).max()) if (~grain).any() else None
+        note = f"   projectile (red) {pv_speed:.3g} m/s" if pv_speed is not None else ""
+        pl.add_text(f"t = {t:.4f} s  (step {s.step}){note}", position="upper_edge", font_size=12,
                     color="black")
         x0, x1, y0, y1 = self.bounds
-        pl.show_bounds(bounds=(x0, x1, y0, y1, 0.0, 0.0), xtitle="x [m]", ytitle="y [m]",
+        ax0, ax1, ay0, ay1 = self.axes_bounds
+        pl.show_bounds(bounds=(ax0, ax1, ay0, ay1, 0.0, 0.0), xtitle="x (m)", ytitle="y (m)",
                        show_zaxis=False, show_zlabels=False, color="black", location="front",
-                       font_size=10, ticks="outside", grid=False)
+                       font_size=10, ticks="outside", grid=False, n_xlabels=self.n_xlabels,
+                       n_ylabels=self.n_ylabels, fmt="%.4g")
         pl.view_xy()
         pl.enable_parallel_projection()
         pl.reset_camera(bounds=(x0, x1, y0, y1, 0.0, 0.0))
@@ -200,8 +270,10 @@ def _nearest(steps: np.ndarray, dt: float, times: Sequence[float]) -> list[int]:
 def render_run(run_dir: Path, out_dir: Path, times: Sequence[float] | None = None,
                color: str = "speed", tables_dir: Path | None = None, movie: str | None = None,
                movie_frames: int = 60, window_size: tuple[int, int] = (1200, 700),
-               crown_width_rm: float | None = None) -> list[Path]:
-    """Render snapshots (and an optional GIF) of a run; returns the written paths."""
+               crown_width_rm: float | None = None, value_max: float | None = None) -> list[Path]:
+    """Render snapshots (and an optional GIF) of a run; returns the written paths.
+    ``value_max``: top of the grains' colour range (default: :data:`SPEED_RANGE` m/s for
+    speed, the decade above the largest grain value for ek)."""
     import pyvista as pv
 
     pv.OFF_SCREEN = True
@@ -221,6 +293,7 @@ def render_run(run_dir: Path, out_dir: Path, times: Sequence[float] | None = Non
                             .astype(int).tolist())) if movie else [])
     wanted = sorted(set(snap) | set(movie_idx))
     # colour ranges from the snapshot frames (first pass, parsed once more for the pictures)
+    _quiet_vtk()
     vmax, fn_max = 0.0, 0.0
     for s in run.frames(snap):
         g = s.is_grain
@@ -228,7 +301,17 @@ def render_run(run_dir: Path, out_dir: Path, times: Sequence[float] | None = Non
         vmax = max(vmax, float(vals[g].max()) if g.any() else 0.0)
         if len(s.c):
             fn_max = max(fn_max, float(s.geometry["fn"].max()))
-    scene = Scene(run, color, vmax or 1.0, fn_max or 1.0, window_size)
+    # stated, round colour ranges: speed 0 .. SPEED_RANGE (or --vmax) in every run, faster
+    # grains in the over-range colour; kinetic energy up to the decade above; Fn up to a round value
+    if value_max is not None:
+        vmax = float(value_max)
+    elif color == "speed":
+        vmax = SPEED_RANGE
+    else:
+        vmax = 10.0 ** np.ceil(np.log10(vmax)) if vmax > 0 else 1.0
+    log.info("colour range: %s 0 .. %g %s; Fn 0 .. %g N", color, vmax,
+             "m/s" if color == "speed" else "J", nice_ceil(fn_max))
+    scene = Scene(run, color, vmax, nice_ceil(fn_max), window_size)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []

@@ -104,7 +104,7 @@ def build_view(vtk_dir, time=0.0034, vmax=5.0, width=1400, height=800):
     lut.AboveRangeColor = [1.0, 0.55, 0.0]
     gd.Opacity = 0.35
     bar = GetScalarBar(lut, view)
-    bar.Title = "speed [m/s]"
+    bar.Title = "grain speed (m/s)"
     bar.ComponentTitle = f"(> {vmax:g}: orange)"
     bar.TitleColor = bar.LabelColor = [0.0, 0.0, 0.0]
     bar.RangeLabelFormat = "%-#.1f"
@@ -126,7 +126,7 @@ def build_view(vtk_dir, time=0.0034, vmax=5.0, width=1400, height=800):
     sd.LineWidth = 4.0
     sd.RenderLinesAsTubes = 1
     fn_bar = GetScalarBar(fn_lut, view)
-    fn_bar.Title = "strong chains Fn [N]"
+    fn_bar.Title = "strong chains Fn (N)"
     fn_bar.ComponentTitle = ""
     fn_bar.TitleColor = fn_bar.LabelColor = [0.0, 0.0, 0.0]
     fn_bar.WindowLocation = "Any Location"
