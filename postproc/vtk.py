@@ -52,11 +52,15 @@ XML appended raw binary, zlib-compressed (``--ascii``: XML ASCII). All files are
 temporary name in the output folder and renamed. Files of the same patterns that this pass did
 not write (an earlier pass with another stride) are removed at the end.
 
-ParaView: open ``particles.pvd`` and ``contacts.pvd`` (and the two static files). Particles as
-discs/spheres: Glyph filter, Glyph Type = Sphere (Radius 1 -- ParaView's default sphere source
-has Radius 0.5, so set it to 1), Orientation Array = No orientation array, Scale Array =
-radius, Scale Factor = 1, Glyph Mode = All Points; colour by ``speed`` or ``ek``. Force chains:
-colour ``contacts`` by ``fn`` (cell data), or Threshold ``class`` >= 1 for the strong network.
+ParaView: ``workflows/scripts/paraview_view.py`` (pvpython) sets the view up and saves a
+screenshot; by hand (ParaView 5.11, README "ParaView and pictures"): open ``particles.pvd`` and
+``contacts.pvd`` (and the two static files). Particles as spheres: Glyph filter, Glyph Type =
+Sphere (Radius 1 -- ParaView's default sphere source has Radius 0.5 -- and Theta/Phi Resolution
+32/16, round), Orientation Array = No orientation array, Scale Array = radius, Scale Factor =
+1, Glyph Mode = All Points; colour by ``speed`` or ``ek``, translucent. Force chains: the lines
+join centres at z = 0, inside the spheres: Transform them (Translate z 0.5 m) or make the
+spheres translucent; colour by ``fn`` (cell data); the strong network is a Threshold on
+``class`` with Lower and Upper Threshold 1.
 """
 
 from __future__ import annotations

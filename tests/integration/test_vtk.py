@@ -10,6 +10,7 @@ or ASCII), independent of VTK -- meshio 5.3.5 has no reader for XML PolyData (.v
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -394,3 +395,17 @@ def test_projectile_contact_arrays_count_what_n_contacts_leaves_out(run):
             assert np.isclose(fn_proj[is_proj].max(), fn.max(), rtol=1e-12)
             seen += 1
     assert seen > 0
+
+
+def test_render_cli_log_has_no_vtk_warning_and_states_the_range(run, tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "postproc", "render", str(run["run_dir"]), "--out",
+                           str(tmp_path / "r"), "--times", "0.01", "--width", "400", "--height", "300"],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "DISPLAY": ""})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    log = proc.stdout + proc.stderr
+    assert "WARN" not in log and "X server" not in log, log
+    assert "colour range: speed 0 .. 5 m/s" in log
+    assert len(list((tmp_path / "r").glob("snapshot_*.png"))) == 1

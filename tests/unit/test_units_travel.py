@@ -104,3 +104,15 @@ def test_collect_of_a_folder_without_run_json_is_one_line(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "postproc", "collect", str(tmp_path), "--out",
                            str(tmp_path / "x.csv")], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0 and "no run.json" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_render_ranges_and_ticks_are_round():
+    from postproc.render import nice_ceil, round_axis
+
+    assert [nice_ceil(v) for v in (3.5, 1.93e6, 0.011, 5.0, 7.2)] == [5.0, 2e6, 0.02, 5.0, 10.0]
+    lo, hi, n = round_axis(-0.3, 12.3)
+    assert (lo, hi, n) == (0.0, 12.0, 7)  # 0, 2, ..., 12 inside the picture's extent
+    lo, hi, n = round_axis(-0.3, 7.1)
+    assert lo >= -0.3 and hi <= 7.1 and n >= 3
+    step = (hi - lo) / (n - 1)
+    assert step == nice_ceil(step)
