@@ -101,3 +101,29 @@ def test_module_real_run_and_report(user_dir: Path) -> None:
     assert any(n.endswith("/fig2a.png") for n in names) and any(n.endswith("/energy_budget.png") for n in names)
     assert any(n.endswith("/summary.json") for n in names)
     assert "Granular impact workflow" in html  # workflows/report/workflow.rst
+
+
+@pytest.mark.liggghts
+def test_sweep_runs_in_hive_partitions_and_collects_units(tmp_path: Path) -> None:
+    """A two-speed sweep of the projectile-only scene: one folder level per key, the rule
+    `sweep_table` collects the runs (postproc collect RUN_DIR...) with a units sidecar."""
+    import json
+
+    import pandas as pd
+
+    from conftest import snakemake
+
+    wf = copy_workflow(tmp_path / "wf")
+    config = tmp_path / "sweep.yaml"
+    config.write_text("scenes: [projectile]\nsweeps:\n  projectile:\n    impact.speed: [10, 20]\n")
+    proc = snakemake(wf, "--cores", "2", "--configfile", str(config), timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for v in (10, 20):
+        assert (wf / f"results/projectile/sweep/speed={v}/tables/summary.json").is_file()
+    table = pd.read_csv(wf / "results/projectile/sweep/summary.csv")
+    assert sorted(table["speed"]) == [10, 20]
+    assert set(table["run"]) == {"projectile/sweep/speed=10", "projectile/sweep/speed=20"}
+    units = json.loads((wf / "results/projectile/sweep/summary.units.json").read_text())
+    assert units["speed"] == "m/s" and units["rebound_time"] == "s"
+    info = json.loads((wf / "results/projectile/sweep/speed=10/impact/run.json").read_text())
+    assert info["params"]["OUT"] == "." and not info["params"]["DEPOSIT"].startswith("/")

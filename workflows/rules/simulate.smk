@@ -50,8 +50,9 @@ rule impact:
         # postproc checkpoint resumes a killed run from its latest complete checkpoint
         # (or clears the folder for a fresh start) and prints the matching -var arguments;
         # the decks run in the workflow's folder (their includes are relative to it)
+        # (its messages go to the log, its stdout -- the arguments -- into ARGS)
         "ARGS=$(postproc checkpoint {params.out_abs} --fallback {params.restart} --key='{params.vars}'"
-        " --decks {input.decks}) > {log} 2>&1"
+        " --decks {input.decks} 2> {log})"
         " && (cd {params.base} && {params.liggghts} -in decks/impact.lig -var OUT {params.out_abs}"
         " $ARGS {params.vars}) >> {log} 2>&1"
         " && postproc provenance {params.out} --scene-name {wildcards.run} >> {log} 2>&1"
@@ -96,7 +97,7 @@ for _suffix, _tables, _runs in table_groups(live=True):
         shell:
             # postproc live runs the deck in the workflow's folder (its includes are relative)
             "ARGS=$(postproc checkpoint {params.out_abs} --fallback {params.restart}"
-            " --key='{params.vars}' --decks {input.decks} --live) > {log} 2>&1"
+            " --key='{params.vars}' --decks {input.decks} --live 2> {log})"
             " && TABLES=$(realpath -m {params.tables})"
             " && (cd {params.base} && postproc live --tables $TABLES --analyses {params.analyses}"
             " --table-every {params.table_every} --crown-width-rm {params.crown_width}"
