@@ -9,7 +9,10 @@
 # paths of the workflow's own files are relative to this file (workflow.basedir), so the
 # workflow runs from any folder (snakemake -s PATH/Snakefile -d WORKDIR) and as a module;
 # results/ is written in the working directory
-configfile: workflow.source_path("workflows/config/default.yaml")
+import os
+
+
+configfile: os.path.join(workflow.current_basedir, "workflows", "config", "default.yaml")
 
 
 report: "workflows/report/workflow.rst"
