@@ -72,7 +72,8 @@ def test_impact_larger_than_its_deposit_stops_with_a_sentence(small_deposit: Pat
                     DEPOSIT=small_deposit / "deposit.restart", T_END=0.01)
     assert proc.returncode != 0
     assert "Lost atoms" not in proc.stdout
-    assert re.search(r"ERROR: sample length L_RM = 100 Rm .* is larger than the deposit .*40 Rm", proc.stdout), \
+    pattern = r"ERROR: sample length L_RM = 100 Rm .* is larger than the deposit .*40 Rm"
+    assert re.search(pattern, proc.stdout), \
         proc.stdout[-1500:]
     proc = run_deck("decks/impact.lig", tmp_path / "deep", check=False,
                     DEPOSIT=small_deposit / "deposit.restart", T_END=0.01, L_RM=40, D_RM=60)

@@ -98,7 +98,8 @@ def test_module_real_run_and_report(user_dir: Path) -> None:
     with zipfile.ZipFile(report) as z:
         names = z.namelist()
         html = z.read(next(n for n in names if n.endswith("report.html"))).decode(errors="replace")
-    assert any(n.endswith("/fig2a.png") for n in names) and any(n.endswith("/energy_budget.png") for n in names)
+    assert any(n.endswith("/fig2a.png") for n in names)
+    assert any(n.endswith("/energy_budget.png") for n in names)
     assert any(n.endswith("/summary.json") for n in names)
     assert "Granular impact workflow" in html  # workflows/report/workflow.rst
 
