@@ -31,6 +31,10 @@ log = logging.getLogger(__name__)
 
 SHORT_TIME = 0.1  #: s, end of the "short durations" window
 FORMATS = ("png", "pdf")
+#: every figure :func:`make_figures` writes (as NAME.png and NAME.pdf), always all of them:
+#: a figure with nothing to draw in a sample is written with a note
+FIGURES = ("fig2a", "fig2b", "fig3", "fig4a", "fig4b", "fig5a", "fig5b", "fig6a", "fig6b",
+           "fig7a", "fig7b", "energy_budget")
 
 
 class Tables:
@@ -108,7 +112,8 @@ def _finish(ax: plt.Axes, t: Tables, t_max: float) -> None:
 
 def _crown_lines(t: Tables, name: str, title: str, ylabel: str, h_list: list[float],
                  columns: list[tuple[str, str]], t_max: float,
-                 transform: Callable[[pd.DataFrame, str], np.ndarray] | None = None):
+                 transform: Callable[[pd.DataFrame, str], np.ndarray] | None = None,
+                 every: bool = False):
     fig, ax = _axes(title, ylabel)
     drawn = 0
     for h in h_list:
@@ -124,16 +129,23 @@ def _crown_lines(t: Tables, name: str, title: str, ylabel: str, h_list: list[flo
             ax.plot(rows["time"], y, lw=1.0,
                     label=f"{label}, h = {h:g} Rm" if len(h_list) > 1 else label)
             drawn += 1
-    if drawn == 0:
+    if drawn == 0 and not every:
         plt.close(fig)
         log.warning("figure %s: nothing to draw, skipped", name)
         return None
+    if drawn == 0:
+        # still written (every=True), so that every name of FIGURES is a file (a Snakemake target)
+        log.warning("figure %s: nothing to draw in this sample (written empty, with a note)", name)
+        ax.text(0.5, 0.5, "nothing to draw in this sample\n(no such crown or column)",
+                ha="center", va="center", transform=ax.transAxes, color="grey")
     _finish(ax, t, t_max)
     return fig
 
 
-def make_figures(tables_dir: Path, out_dir: Path) -> list[Path]:
-    """Draw every figure; returns the written files."""
+def make_figures(tables_dir: Path, out_dir: Path, every: bool = False) -> list[Path]:
+    """Draw every figure; returns the written files. A figure with nothing to draw in this
+    sample (e.g. no crown at h = 12 Rm) is skipped, or with ``every`` written with a note, so
+    that each name of :data:`FIGURES` is a file."""
     t = Tables(tables_dir)
     out_dir = Path(out_dir)
     s, long_ = t.t_short, t.t_end
@@ -169,7 +181,7 @@ def make_figures(tables_dir: Path, out_dir: Path) -> list[Path]:
          long_, _percent),
     ]
     for name, title, ylabel, hs, cols, t_max, transform in specs:
-        fig = _crown_lines(t, name, title, ylabel, hs, cols, t_max, transform)
+        fig = _crown_lines(t, name, title, ylabel, hs, cols, t_max, transform, every)
         if fig is not None:
             written += _save(fig, out_dir, name)
     written += _save(_budget(t), out_dir, "energy_budget")

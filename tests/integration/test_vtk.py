@@ -10,6 +10,7 @@ or ASCII), independent of VTK -- meshio 5.3.5 has no reader for XML PolyData (.v
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -372,3 +373,39 @@ def test_default_ke_peak_time_from_frames_equals_the_tables(run):
     summary = json.loads((run["tables"] / "summary.json").read_text())
     assert t == summary["crowns"][1]["ke_peak_time"]
     assert 0.0 < t < float(opened.steps[-1] * run["dt"])  # during the impact, not the release
+
+
+def test_projectile_contact_arrays_count_what_n_contacts_leaves_out(run):
+    """n_contacts / max_fn / loaded are grain-grain only; n_projectile_contacts and
+    max_fn_projectile beside them count the contacts with the projectile."""
+    sample = pd.read_parquet(run["tables"] / "sample.parquet").set_index("step")
+    seen = 0
+    for row in run["files"].itertuples():
+        m = pv.read(run["vtk"] / row.particles)
+        mc = pv.read(run["vtk"] / row.contacts)
+        n_proj = np.asarray(m.point_data["n_projectile_contacts"])
+        fn_proj = np.asarray(m.point_data["max_fn_projectile"])
+        is_proj = np.asarray(m.point_data["type"]) == 2
+        s = sample.loc[row.step]
+        # each projectile contact is counted once on the projectile and once on its grain
+        assert n_proj[is_proj].sum() == s.n_projectile_contacts == n_proj[~is_proj].sum()
+        assert ((fn_proj > 0) <= (n_proj > 0)).all()
+        if mc.n_cells and s.n_projectile_contacts:
+            fn = np.asarray(mc.cell_data["fn"])[np.asarray(mc.cell_data["projectile"]) == 1]
+            assert np.isclose(fn_proj[is_proj].max(), fn.max(), rtol=1e-12)
+            seen += 1
+    assert seen > 0
+
+
+def test_render_cli_log_has_no_vtk_warning_and_states_the_range(run, tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "postproc", "render", str(run["run_dir"]), "--out",
+                           str(tmp_path / "r"), "--times", "0.01", "--width", "400", "--height", "300"],
+                          capture_output=True, text=True, timeout=300, env={**os.environ, "DISPLAY": ""})
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    log = proc.stdout + proc.stderr
+    assert "WARN" not in log and "X server" not in log, log
+    assert "colour range: speed 0 .. 5 m/s" in log
+    assert len(list((tmp_path / "r").glob("snapshot_*.png"))) == 1
