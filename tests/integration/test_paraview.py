@@ -4,6 +4,7 @@ default set-up installs neither: `apt-get install -y paraview python3-paraview x
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -27,7 +28,10 @@ def test_paraview_script_renders_the_run_headless(impacts_12x8: dict[str, Path],
                            "--out", str(vtk), "-q"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     png = tmp_path / "view.png"
-    proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", "pvpython", str(SCRIPT),
+    # a display number of this process's own: `xvfb-run -a` races with another xvfb-run started
+    # at the same moment (two test sessions on one machine) for the first free number
+    display = str(200 + os.getpid() % 700)
+    proc = subprocess.run(["xvfb-run", "-n", display, "-s", "-screen 0 1600x1000x24", "pvpython", str(SCRIPT),
                            str(vtk), "--out", str(png), "--time", "0.01", "--width", "800",
                            "--height", "500"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=300)

@@ -230,12 +230,13 @@ def sweep_summaries(wildcards):
 
 def sweep_items(wildcards):
     """The impact folders of the scene's sweep runs, the arguments of `postproc collect`
-    (swept keys from their key=value folders, numbers from their summary.json)."""
-    return " ".join(
-        f"'results/{run.run_id}/impact'"
+    (swept keys from their key=value folders, numbers from their summary.json); a list, so
+    that the rule's `:q` quotes each folder."""
+    return [
+        f"results/{run.run_id}/impact"
         for run in RUNS.values()
         if run.scene_name == wildcards.scene and run.swept
-    )
+    ]
 
 
 def vtk_outputs():
