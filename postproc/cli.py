@@ -45,6 +45,7 @@ def _cmd_analyse(args: argparse.Namespace) -> int:
     from postproc.pipeline import analyse
 
     names = [a.strip() for a in args.analyses.split(",") if a.strip()]
+    _configure_settings(args.settings)
 
     def progress(iterable, total):
         return tqdm(iterable, total=total, unit="frame", desc="analyse", disable=args.quiet)
@@ -62,10 +63,20 @@ def _cmd_live(args: argparse.Namespace) -> int:
     names = [a.strip() for a in args.analyses.split(",") if a.strip()]
     deck_args = [a for a in args.deck_args if a != "--"]
     extra = {"scene_name": args.scene_name} if args.scene_name else {}
+    settings = _configure_settings(args.settings)  # inherited by the forked live processes
+    if settings is not None:
+        extra["analysis_settings"] = settings.public()
     run_live(args.deck, deck_args, Path(args.tables), names, args.table_every, args.crown_width_rm,
              extra, workers=args.workers)
     log.info("live run done: tables in %s", args.tables)
     return 0
+
+
+def _configure_settings(text: str | None):
+    """``--settings JSON``: the analysis settings of postproc/settings.py (None: the run's)."""
+    from postproc.settings import configure
+
+    return configure(text) if text else None
 
 
 def _cmd_figures(args: argparse.Namespace) -> int:
@@ -188,6 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_reading_args(ana, "tables folder")
     ana.add_argument("--analyses", default=",".join(REGISTRY),
                      help=f"comma-separated analyses, among: {', '.join(REGISTRY)} (default: all)")
+    ana.add_argument("--settings", default=None,
+                     help="analysis settings as JSON, e.g. '{\"crowns\": \"distance\"}' (keys of the "
+                             "scene's analysis: section, postproc/settings.py; default: the run's "
+                             "scene, else the defaults)")
     ana.set_defaults(func=_cmd_analyse)
 
     liv = sub.add_parser("live", help="run the impact deck in-process and analyse every step "
@@ -201,6 +216,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "accumulated at every step)")
     liv.add_argument("--crown-width-rm", type=float, default=None, help="crown width in Rm (6)")
     liv.add_argument("--scene-name", help="scene name to record in run.json")
+    liv.add_argument("--settings", default=None,
+                     help="analysis settings as JSON, e.g. '{\"crowns\": \"distance\"}' (keys of the "
+                             "scene's analysis: section, postproc/settings.py; default: the run's "
+                             "scene, else the defaults)")
     liv.add_argument("--workers", type=int, choices=(1, 2), default=2,
                      help="2: LIGGGHTS and the analyses in two processes, side by side on two "
                           "cores (default); 1: one process, taking turns")

@@ -19,7 +19,9 @@ Crowns
     whole-sample totals. Particles belong by centre, contacts by contact point
     ``x1 + (r1 - delta/2) n`` (n the unit vector from 1 to 2). The projectile is in no crown
     (-1). The number of crowns is fixed from the release frame (farthest grain centre); points
-    farther away in later frames (ejecta) get crown -2 and count in the whole sample only.
+    farther away in later frames get crown -2 and count in the whole sample only. Ejected
+    grains (airborne above the bed, :func:`postproc.state.ejected`) are in no crown (-3) unless
+    the scene's ``analysis.crowns`` is ``distance`` (the distance-only assignment).
     In the paper's labels a crown is named by its inner distance ``h = k w``.
 """
 
@@ -38,6 +40,7 @@ log = logging.getLogger(__name__)
 
 NO_CROWN = -1  #: crown index of the projectile
 BEYOND = -2  #: crown index of points beyond the outermost crown
+EJECTED = -3  #: crown index of an ejected grain (scene key analysis.crowns = bed, the default)
 DEFAULT_CROWN_WIDTH_RM = 6.0  #: crown width of the paper, in mean radii (scene key crowns.width_rm)
 FREE_FLIGHT_RTOL = 1e-6  #: velocity departure from free flight that marks an impact (dump: 9 digits)
 
@@ -192,7 +195,7 @@ def crown_sum(crown: np.ndarray, values: np.ndarray | None, n: int) -> np.ndarra
     numpy.ndarray
         Shape ``(n,)``, float64.
     """
-    # crowns are >= BEYOND (-2): shift by 2 and drop the first two bins instead of masking.
+    # crowns are >= EJECTED (-3): shift by 3 and drop the first three bins instead of masking.
     # bincount adds the weights of each bin in input order either way: identical sums.
     w = None if values is None else np.asarray(values, dtype=np.float64)
-    return np.bincount(crown + 2, weights=w, minlength=n + 2)[2:n + 2].astype(np.float64)
+    return np.bincount(crown + 3, weights=w, minlength=n + 3)[3:n + 3].astype(np.float64)

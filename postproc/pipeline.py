@@ -21,6 +21,7 @@ from postproc.analysis.base import FRAME_TABLES, AnalysisBase, Runner, build, ta
 from postproc.analysis.projectile import projectile_table_from_log
 from postproc.layout import SUMMARY, table_path
 from postproc.run import IncompleteRunError, Run
+from postproc.settings import resolve as resolve_settings
 from postproc.stability import check_sample_table
 from postproc.summary import summarise
 
@@ -128,7 +129,9 @@ def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Pat
                  extra: dict[str, Any] | None = None) -> dict[str, Path]:
     """Assemble the concluded analyses' tables, refuse an unstable run, write the tables and
     ``summary.json`` (last). ``steps``: the snapshot steps, one per recorded row."""
+    settings = resolve_settings(run)
     meta: dict[str, Any] = {"crown_width_rm": run.crown_width_rm,
+                            "analysis_settings": settings.public(),
                             "analyses": [a.name for a in analyses],
                             "resumed": int(run.params.get("RESUME", 0)) == 1, **(extra or {})}
     made = assemble(run, steps, analyses)
@@ -142,7 +145,8 @@ def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Pat
         written[name] = Path(out_dir) / f"{name}.parquet"
         tables.write_parquet(df, written[name], name, meta)
     summary = summarise(made.get("crowns"), made.get("sample"), made.get("projectile"),
-                        run.params, run.impact, run.impact_step, made.get("peaks"))
+                        run.params, run.impact, run.impact_step, made.get("peaks"),
+                        settings=settings, first_contact=made.get("first_contact"))
     summary["run"] = meta
     written["summary"] = Path(out_dir) / SUMMARY
     tables.write_json(summary, written["summary"])

@@ -12,11 +12,24 @@ Definitions
 * n = (x2 - x1) / |x2 - x1|; Fn = |F . n|; Ft = |F - (F . n) n| (F is the force on id1).
 * Contact point: x1 + (r1 - delta/2) n.
 * mean_fn: mean Fn over the grain-grain contacts of the frame (projectile contacts excluded:
-  their force is the impact load, not the sample's force network). Strong contact: a
-  grain-grain contact with Fn > mean_fn; weak otherwise.
+  their force is the impact load, not the sample's force network).
+* Strong/weak threshold (scene key ``analysis.strong_threshold``, :mod:`postproc.settings`):
+  ``sample`` (default): mean_fn of the frame, the paper's "average contact force" read as a
+  whole-sample average: a contact is strong if it carries more than the sample does on average
+  now, so a load rising anywhere re-classes unchanged contacts everywhere; ``crown``: the mean
+  Fn of the grain-grain contacts of the contact's own crown (by contact point) at the frame,
+  a local average that follows the wave (contacts outside every crown use mean_fn);
+  ``release``: the whole-sample mean_fn at release, a fixed force level: strong means loaded
+  above the settled deposit's average, so the class changes only when the contact's own force
+  changes. Strong contact: a grain-grain contact with Fn > its threshold; weak otherwise.
 * Per grain: number of grain-grain contacts and largest grain-grain Fn. Strongly loaded
-  particle: largest Fn > mean_fn; every other grain (including grains without contacts, the
-  rattlers) is weakly loaded.
+  particle: carries at least one strong contact (with the ``sample`` and ``release``
+  thresholds: largest Fn > threshold); every other grain (including grains without contacts,
+  the rattlers) is weakly loaded.
+* Ejected grain (:func:`ejected`): touches nothing and its lowest point lies above the bed's
+  free surface under it. With ``analysis.crowns = bed`` (default) ejected grains are in no
+  crown (``particle_crown`` = :data:`~postproc.geometry.EJECTED`); ``distance`` keeps every grain
+  in the crown of its centre (``distance_crown``). A frame without contact dump has no ejecta.
 """
 
 from __future__ import annotations
@@ -26,9 +39,43 @@ from functools import cached_property
 import numpy as np
 
 from postproc.frames import ContactFrame, ParticleFrame
-from postproc.geometry import NO_CROWN, Crowns
+from postproc.geometry import EJECTED, NO_CROWN, Crowns
 from postproc.material import Material, kinetic_energy, normal_energy, reduced_radius
+from postproc.settings import DEFAULT, AnalysisSettings
 from postproc.walls import WallContacts, Walls, wall_contacts
+
+
+def ejected(x: np.ndarray, y: np.ndarray, r: np.ndarray, free: np.ndarray,
+            bed: np.ndarray) -> np.ndarray:
+    """Which grains are ejected (see :mod:`postproc.analysis.ejecta`).
+
+    Parameters
+    ----------
+    x, y, r : numpy.ndarray
+        Shape ``(n,)``: centres and radii of the grains, m.
+    free : numpy.ndarray
+        Shape ``(n,)`` bool: the grain touches nothing.
+    bed : numpy.ndarray
+        Shape ``(n,)`` bool: the grain is in at least one contact.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(n,)`` bool.
+    """
+    out = np.zeros(x.size, bool)
+    cand = np.flatnonzero(free)
+    if cand.size == 0:
+        return out
+    bx, btop, br = x[bed], y[bed] + r[bed], r[bed]
+    if bx.size == 0:
+        out[cand] = True
+        return out
+    # (candidates, bed grains): a few contact-free grains against the bed, no Python loop
+    over = np.abs(x[cand, None] - bx[None, :]) < (r[cand, None] + br[None, :])
+    surface = np.where(over, btop[None, :], -np.inf).max(axis=1)
+    out[cand] = (y[cand] - r[cand]) > surface
+    return out
 
 
 class FrameState:
@@ -58,6 +105,8 @@ class FrameState:
         self.crowns = crowns
         self.material = material
         self.walls = walls
+        #: analysis settings (given by the Runner; the defaults otherwise)
+        self.settings: AnalysisSettings = DEFAULT
 
     # ------------------------------------------------------------ particles
     @cached_property
@@ -66,10 +115,32 @@ class FrameState:
         return ~self.p.is_projectile
 
     @cached_property
-    def particle_crown(self) -> np.ndarray:
-        """Shape (n,) int64 crown of each particle by centre; projectile -1."""
+    def distance_crown(self) -> np.ndarray:
+        """Shape (n,) int64 crown of each particle by centre, by distance only; projectile -1."""
         k = self.crowns.index(self.p.x, self.p.y)
         k[self.p.is_projectile] = NO_CROWN
+        return k
+
+    @cached_property
+    def is_ejected(self) -> np.ndarray:
+        """Shape (n,) bool: ejected grain (see :func:`ejected`; none without contact dump)."""
+        out = np.zeros(len(self.p), bool)
+        if not self.has_contacts:
+            return out
+        grain, touching = self.is_grain, self.touches_anything
+        p = self.p
+        mask = ejected(p.x[grain], p.y[grain], p.radius[grain], ~touching[grain], touching[grain])
+        out[np.flatnonzero(grain)[mask]] = True
+        return out
+
+    @cached_property
+    def particle_crown(self) -> np.ndarray:
+        """Shape (n,) int64 crown of each particle by centre; projectile -1; ejected grains -3
+        unless ``settings.crowns == "distance"``."""
+        if self.settings.crowns == "distance":
+            return self.distance_crown
+        k = self.distance_crown.copy()
+        k[self.is_ejected] = EJECTED
         return k
 
     @cached_property
@@ -173,9 +244,39 @@ class FrameState:
         return float(fn.mean()) if fn.size else float("nan")
 
     @cached_property
+    def crown_mean_fn(self) -> np.ndarray:
+        """Shape (n_crowns,): mean Fn of the grain-grain contacts of each crown (by contact
+        point), N (NaN for a crown without contact)."""
+        from postproc.geometry import crown_sum
+
+        gg = self.is_grain_grain
+        n = self.crowns.n
+        cc = self.contact_crown[gg]
+        count = crown_sum(cc, None, n)
+        total = crown_sum(cc, self.fn[gg], n)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(count > 0, total / np.where(count > 0, count, 1.0), np.nan)
+
+    @cached_property
+    def fn_threshold(self) -> np.ndarray:
+        """Shape (m,): the strong/weak threshold of each contact, N (``settings.strong_threshold``)."""
+        mode = self.settings.strong_threshold
+        m = len(self.c)
+        if mode == "release":
+            level = self.settings.release_mean_fn
+            return np.full(m, self.mean_fn if level is None else level)
+        if mode == "crown":
+            cc = self.contact_crown
+            inside = cc >= 0
+            out = np.full(m, self.mean_fn)
+            out[inside] = self.crown_mean_fn[cc[inside]]
+            return out
+        return np.full(m, self.mean_fn)
+
+    @cached_property
     def is_strong(self) -> np.ndarray:
-        """Shape (m,) bool: grain-grain contact with Fn > mean_fn."""
-        return self.is_grain_grain & (self.fn > self.mean_fn)
+        """Shape (m,) bool: grain-grain contact with Fn > its threshold (:attr:`fn_threshold`)."""
+        return self.is_grain_grain & (self.fn > self.fn_threshold)
 
     @cached_property
     def keys(self) -> np.ndarray:
@@ -237,8 +338,13 @@ class FrameState:
 
     @cached_property
     def strongly_loaded(self) -> np.ndarray:
-        """Shape (n,) bool: grain whose largest grain-grain Fn exceeds mean_fn."""
-        return self.is_grain & (self.max_fn_per_particle > self.mean_fn)
+        """Shape (n,) bool: grain carrying at least one strong contact (with a uniform
+        threshold: its largest grain-grain Fn exceeds it)."""
+        i, j = self.rows
+        strong = self.is_strong
+        n = len(self.p)
+        count = np.bincount(i[strong], minlength=n) + np.bincount(j[strong], minlength=n)
+        return self.is_grain & (count > 0)
 
     # ------------------------------------------------------------ walls
     @cached_property

@@ -11,6 +11,18 @@
   (k + 1/2) w, KE-peak time) of the crowns that hold grains; ``speed`` c (m/s), ``t0`` (s),
   ``crowns_used``; ``t_crossed`` = latest KE-peak time (s), when the front has crossed the
   sample (used for the "short" figures).
+* ``front_peak`` and ``front_onset``: the same line fitted, by least squares, through the
+  KE-peak times and through the KE-onset times (``peaks.ke_onset_time``: first time a crown's
+  KE reaches ``analysis.onset_fraction`` of its peak) of the crowns k >= 1 whose largest grain
+  count is at least ``analysis.front_min_grains`` (crown 0 holds the impact itself, and its late
+  maxima come from later collisions); ``speed`` (m/s), ``speed_stderr`` (m/s, from the slope's
+  standard error, None with fewer than 3 crowns), ``t0``, ``crowns_used``. ``front`` keeps the
+  older fit through every crown holding grains (crown 0 included), for comparison.
+* ``openings``: ``raw``, ``real``, ``closed`` (whole-sample final counts) and
+  ``chatter_share`` = closed / raw (see :mod:`postproc.analysis.events`).
+* ``projectile.outcome`` (:func:`projectile_outcome`): ``class`` rebound / deflection / burial,
+  with ``restitution_normal`` and ``restitution_energy`` only for a rebound, the deflection
+  angle after the first contact and the first grain touched with its lateral offset.
 * ``projectile``: ``penetration`` (m): max depth of its lowest point below the impact point;
   ``v_in`` (m/s): velocity at the last frame before the first impact frame (the release
   velocity if none); ``v_out``: velocity at the first later frame where it has no contact and
@@ -72,6 +84,142 @@ def front_fit(mid: np.ndarray, t_peak: np.ndarray) -> dict[str, Any]:
     slope, t0 = np.polyfit(mid, t_peak, 1)
     return {"speed": float(1.0 / slope) if slope > 0 else None, "t0": float(t0),
             "slope": float(slope)}
+
+
+def front_fit_stderr(mid: np.ndarray, t: np.ndarray) -> dict[str, Any]:
+    """:func:`front_fit` with the standard error of the speed: se(c) = se(slope) / slope^2,
+    se(slope)^2 = sum(residual^2) / (n - 2) / sum((d - mean d)^2) (None with < 3 points)."""
+    out = front_fit(mid, t)
+    out["speed_stderr"] = None
+    if mid.size >= 3 and np.ptp(mid) > 0 and out.get("slope", 0) > 0:
+        slope, t0 = out["slope"], out["t0"]
+        resid = t - (t0 + slope * mid)
+        se_slope = float(np.sqrt((resid ** 2).sum() / (mid.size - 2) / ((mid - mid.mean()) ** 2).sum()))
+        out["speed_stderr"] = se_slope / slope ** 2
+        out["slope_stderr"] = se_slope
+    return out
+
+
+def fronts(cdf: pd.DataFrame, peaks: pd.DataFrame | None, settings: Any) -> dict[str, Any]:
+    """``front_peak`` and ``front_onset`` (see the module docstring)."""
+    min_grains = int(getattr(settings, "front_min_grains", 10))
+    out: dict[str, Any] = {}
+    geo = cdf.groupby("crown", sort=True).agg(r_inner=("r_inner", "first"), r_outer=("r_outer", "first"))
+    if "n_particles" in cdf:
+        geo["grains"] = cdf.groupby("crown", sort=True)["n_particles"].max()
+    else:
+        geo["grains"] = np.inf
+    if peaks is not None:
+        times = peaks.set_index("crown")
+    else:  # no peaks table: peak times from the crowns table's rows (no onsets)
+        rows = []
+        for k, g in cdf.groupby("crown", sort=True):
+            early = g["time"].to_numpy() <= PEAK_WINDOW
+            i = int(np.argmax(np.where(early, g["ek"].to_numpy(), -np.inf)))
+            rows.append({"crown": k, "ke_peak_time": float(g["time"].iloc[i]),
+                         "ke_peak": float(g["ek"].iloc[i])})
+        times = pd.DataFrame(rows).set_index("crown")
+    for name, col in (("front_peak", "ke_peak_time"), ("front_onset", "ke_onset_time")):
+        if col not in times:
+            out[name] = {"speed": None, "t0": None, "speed_stderr": None, "crowns_used": []}
+            continue
+        use = [int(k) for k in geo.index if k >= 1 and geo.loc[k, "grains"] >= min_grains
+               and k in times.index and times.loc[k, "ke_peak"] > 0
+               and np.isfinite(times.loc[k, col])]
+        mid = np.array([0.5 * (geo.loc[k, "r_inner"] + geo.loc[k, "r_outer"]) for k in use])
+        t = np.array([float(times.loc[k, col]) for k in use])
+        fit = front_fit_stderr(mid, t)
+        fit["crowns_used"] = use
+        fit["min_grains"] = min_grains
+        out[name] = fit
+    return out
+
+
+def openings_summary(sdf: pd.DataFrame) -> dict[str, Any]:
+    """Final raw, real and closed openings of the sample and the share of chatter."""
+    raw = float(sdf["openings_cum"].iloc[-1])
+    real = float(sdf["openings_real_cum"].iloc[-1])
+    closed = float(sdf["openings_closed_cum"].iloc[-1])
+    return {"raw": int(raw), "real": int(real), "closed": int(closed),
+            "pending": int(sdf["openings_pending"].iloc[-1]) if "openings_pending" in sdf else None,
+            "chatter_share": closed / raw if raw > 0 else None}
+
+
+#: [deg] a rebound leaves within this angle of the upward vertical; a wider exit is a deflection
+REBOUND_MAX_ANGLE = 45.0
+
+
+def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int | None,
+                       first_contact: pd.DataFrame | None = None
+                       ) -> dict[str, Any]:
+    """Classify the projectile's outcome from its table (rows at the snapshot frames).
+
+    * ``rebound``: at some frame after the impact it touches nothing, moves up (vy > 0) within
+      :data:`REBOUND_MAX_ANGLE` of the vertical (|vx| < tan(45 deg) vy) and its lowest point is
+      above the surface level at the impact point (``impact.y``): it leaves upward through the
+      surface. ``restitution_normal`` = -vy_out / vy_in and ``restitution_energy`` = ek_out /
+      ek_in at that frame, reported for a rebound only.
+    * ``burial``: no rebound and, at the last frame, the projectile's centre is below the
+      surface level (more than half of it under the surface).
+    * ``deflection``: any other outcome (it is sent sideways or rolls on the surface).
+
+    Always reported: ``deflection_deg``, the angle between the incoming velocity and the
+    velocity at the end of the first contact (the first contact-free frame after the impact;
+    None if it never leaves contact), ``exit_angle_deg`` (that velocity's angle from the upward
+    vertical), the first grain touched (``first_grain``, ``first_grain_dx`` (m), its lateral
+    offset from the projectile's centre, and ``first_grain_offset_deg``, the line of centres'
+    angle from the downward vertical) from the ``first_contact`` table.
+    """
+    steps = pdf["step"].to_numpy()
+    vx, vy = pdf["vx"].to_numpy(float), pdf["vy"].to_numpy(float)
+    ek = pdf["ek"].to_numpy(float)
+    before = np.flatnonzero(steps < impact_step) if impact_step is not None else np.array([0])
+    i_in = int(before[-1]) if before.size else 0
+    out: dict[str, Any] = {"class": None, "restitution_normal": None, "restitution_energy": None,
+                           "rebound_time": None, "deflection_deg": None, "exit_angle_deg": None,
+                           "criterion": f"rebound: contact-free, vy > 0 within {REBOUND_MAX_ANGLE:g} deg "
+                                        "of the vertical, lowest point above the impact level; "
+                                        "burial: centre below the impact level at the end; "
+                                        "else deflection"}
+    n_c = pdf["n_contacts"].to_numpy()
+    known = (n_c >= 0).all()
+    free = n_c == 0 if known else np.zeros(len(pdf), bool)
+    start = impact_step if impact_step is not None else steps[0]
+    after = steps > start
+    touched = np.flatnonzero(after & ~free)
+    if touched.size:
+        leave = np.flatnonzero(after & free & (steps > steps[touched[0]]))
+    else:
+        leave = np.flatnonzero(after & free)
+    if leave.size:
+        j = int(leave[0])
+        v_in = np.array([vx[i_in], vy[i_in]])
+        v_out = np.array([vx[j], vy[j]])
+        cos = float(v_in @ v_out / (np.linalg.norm(v_in) * np.linalg.norm(v_out) or 1.0))
+        out["deflection_deg"] = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+        out["exit_angle_deg"] = float(np.degrees(np.arctan2(abs(vx[j]), vy[j])))
+    y_low = pdf["y_low"].to_numpy(float)
+    up = (after & free & (vy > 0) & (np.abs(vx) < np.tan(np.radians(REBOUND_MAX_ANGLE)) * vy)
+          & (y_low > impact.y))
+    cand = np.flatnonzero(up)
+    if cand.size:
+        j = int(cand[0])
+        out["class"] = "rebound"
+        out["rebound_time"] = float(pdf["time"].iloc[j])
+        out["restitution_normal"] = -vy[j] / vy[i_in] if vy[i_in] != 0 else None
+        out["restitution_energy"] = ek[j] / ek[i_in] if ek[i_in] > 0 else None
+    else:
+        centre = float(pdf["y"].iloc[-1])
+        out["class"] = "burial" if centre < impact.y else "deflection"
+    if first_contact is not None and len(first_contact):
+        fc = first_contact.iloc[0]
+        out.update({"first_grain": int(fc["grain_id"]), "first_grain_dx": float(fc["dx"]),
+                    "first_grain_offset_deg": float(fc["offset_deg"]),
+                    "first_contact_time": float(fc["time"])})
+    else:
+        out.update({"first_grain": None, "first_grain_dx": None, "first_grain_offset_deg": None,
+                    "first_contact_time": None})
+    return out
 
 
 def _crowns_summary(cdf: pd.DataFrame, peaks: pd.DataFrame | None = None
@@ -161,15 +309,24 @@ def _energy_summary(sdf: pd.DataFrame, params: Mapping[str, Any]) -> dict[str, A
 
 def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFrame | None,
               params: Mapping[str, Any], impact: ImpactPoint, impact_step: int | None,
-              peaks: pd.DataFrame | None = None) -> dict[str, Any]:
+              peaks: pd.DataFrame | None = None, settings: Any = None,
+              first_contact: pd.DataFrame | None = None) -> dict[str, Any]:
     """Summary dictionary (see module docstring); any table may be None. ``peaks`` (the
-    ke_peaks analysis's table) gives the KE-peak times when present."""
+    ke_peaks analysis's table) gives the KE-peak times when present; ``settings`` (the
+    :class:`~postproc.settings.AnalysisSettings`) the front fit's grain count; ``first_contact``
+    (the projectile analysis's table) the first grain touched."""
     out: dict[str, Any] = {"impact": {"x": impact.x, "y": impact.y, "step": impact_step,
                                       "source": impact.source}}
     if cdf is not None:
         out["crowns"], out["front"] = _crowns_summary(cdf, peaks)
+        if "ek" in cdf or peaks is not None:
+            out.update(fronts(cdf, peaks, settings))
+    if sdf is not None and "openings_real_cum" in sdf and len(sdf):
+        out["openings"] = openings_summary(sdf)
     if pdf is not None and len(pdf):
         out["projectile"] = _projectile_summary(pdf, impact, impact_step)
+        out["projectile"]["outcome"] = projectile_outcome(pdf, impact, impact_step,
+                                                          first_contact)
     if sdf is not None and "e_total" in sdf:
         out["energy"] = _energy_summary(sdf, params)
     return out

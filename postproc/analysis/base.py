@@ -36,6 +36,8 @@ from typing import TYPE_CHECKING, Any, Callable, ClassVar, Iterable, Mapping
 import numpy as np
 
 from postproc.io.contract import Column
+from postproc.settings import AnalysisSettings
+from postproc.settings import resolve as resolve_settings
 from postproc.state import FrameState
 
 if TYPE_CHECKING:  # the run is only passed through here
@@ -320,6 +322,10 @@ class Runner:
         Wraps the frame iterator (e.g. ``tqdm``); library code passes none.
     steps : sequence of int, optional
         Snapshot steps already recorded (a resumed live run).
+    settings : AnalysisSettings, optional
+        The definitions' choices (:mod:`postproc.settings`); default: :func:`postproc.settings.
+        resolve` of the run (the configured settings, else the run's scene, else the defaults).
+        Every frame state gets them, with the whole-sample mean Fn at release bound.
 
     Attributes
     ----------
@@ -331,8 +337,9 @@ class Runner:
 
     def __init__(self, analyses: Iterable[AnalysisBase],
                  progress: Callable[[Iterable], Iterable] | None = None,
-                 steps: Iterable[int] = ()) -> None:
+                 steps: Iterable[int] = (), settings: "AnalysisSettings | None" = None) -> None:
         self.analyses = list(analyses)
+        self.settings = settings
         self.progress = progress
         self._steps: list[int] = [int(k) for k in steps]
         self.steps: np.ndarray | None = None
@@ -352,6 +359,12 @@ class Runner:
         # the first frame is read before the analyses are prepared: a live source finds the
         # impact point (and so the crowns and the release frame) on its first frames
         first = next(iterator, None)
+        settings = self.settings if self.settings is not None else resolve_settings(context)
+        if settings.release_mean_fn is None:
+            release = getattr(context, "release", None) if first is not None else None
+            if release is not None:
+                settings = settings.bound(release.mean_fn)
+        self.settings = settings
         for analysis in self.analyses:
             if resume:
                 analysis.context = context
@@ -359,6 +372,7 @@ class Runner:
                 analysis.prepare(context)
         n = 0
         for state in itertools.chain([] if first is None else [first], iterator):
+            state.settings = settings
             if state.snapshot:
                 self._steps.append(state.step)
             for analysis in self.analyses:

@@ -18,7 +18,12 @@ Columns: ``n_ejecta`` and ``ek_ejecta`` (kinetic energy, J) per crown (by centre
 sample, and ``ep_ejecta`` = g sum m (y - y_release) over the ejecta (J, sample only, the part of
 ``ep_gravity`` they hold; grains absent at release count 0).
 
-This analysis only counts: the crowns and the energy budget still hold every grain.
+The mask itself is :attr:`postproc.state.FrameState.is_ejected`, shared with the crown
+assignment: with the scene key ``analysis.crowns = bed`` (default) ejected grains are in no
+crown, so every crown column (kinetic energy, coordination, KE peaks) describes bed grains
+only; ``distance`` keeps the old, distance-only assignment. The per-crown ejecta columns here
+always use the distance-only crown of the grain's centre (where the ejecta fly). The
+whole-sample energy budget keeps every grain, ejected or not.
 """
 
 from __future__ import annotations
@@ -27,40 +32,7 @@ import numpy as np
 
 from postproc.analysis.base import AnalysisBase, column
 from postproc.geometry import crown_sum
-from postproc.state import FrameState
-
-
-def ejected(x: np.ndarray, y: np.ndarray, r: np.ndarray, free: np.ndarray,
-            bed: np.ndarray) -> np.ndarray:
-    """Which grains are ejected.
-
-    Parameters
-    ----------
-    x, y, r : numpy.ndarray
-        Shape ``(n,)``: centres and radii of the grains, m.
-    free : numpy.ndarray
-        Shape ``(n,)`` bool: the grain touches nothing.
-    bed : numpy.ndarray
-        Shape ``(n,)`` bool: the grain is in at least one contact.
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(n,)`` bool.
-    """
-    out = np.zeros(x.size, bool)
-    cand = np.flatnonzero(free)
-    if cand.size == 0:
-        return out
-    bx, btop, br = x[bed], y[bed] + r[bed], r[bed]
-    if bx.size == 0:
-        out[cand] = True
-        return out
-    # (candidates, bed grains): a few contact-free grains against the bed, no Python loop
-    over = np.abs(x[cand, None] - bx[None, :]) < (r[cand, None] + br[None, :])
-    surface = np.where(over, btop[None, :], -np.inf).max(axis=1)
-    out[cand] = (y[cand] - r[cand]) > surface
-    return out
+from postproc.state import FrameState, ejected  # noqa: F401  (the definition, re-exported)
 
 
 class Ejecta(AnalysisBase):
@@ -90,18 +62,15 @@ class Ejecta(AnalysisBase):
     def _single_frame(self, s: FrameState) -> None:
         if not s.snapshot:
             return
-        p, grain = s.p, s.is_grain
-        touching = s.touches_anything
-        mask = ejected(p.x[grain], p.y[grain], p.radius[grain], ~touching[grain], touching[grain])
-        ej = np.zeros(len(p), bool)
-        ej[np.flatnonzero(grain)[mask]] = True
+        p = s.p
+        ej = s.is_ejected
         tr, rot = s.ek_parts
         ek = tr + rot
         idx = np.minimum(np.searchsorted(self._ids0, p.id[ej]), max(self._ids0.size - 1, 0))
         known = self._ids0[idx] == p.id[ej] if self._ids0.size else np.zeros(0, bool)
         ep = self._g * float((p.mass[ej][known] * (p.y[ej][known] - self._y0[idx[known]])).sum())
         n = s.crowns.n
-        pc = s.particle_crown
+        pc = s.distance_crown
         self.record(
             crowns={"n_ejecta": crown_sum(pc[ej], None, n), "ek_ejecta": crown_sum(pc[ej], ek[ej], n)},
             sample={"n_ejecta": float(ej.sum()), "ek_ejecta": float(ek[ej].sum()), "ep_ejecta": ep},

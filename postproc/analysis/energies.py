@@ -8,6 +8,12 @@ Per crown (particles by centre, contacts by contact point):
   grain-wall contacts (see :mod:`postproc.material`, :mod:`postproc.walls`); ``es`` = sum.
 * ``es_projectile``: strain energy of the projectile-grain contacts whose contact point is in
   the crown (kept apart because the projectile is in no crown).
+* ``es_all``: the paper's Es(D) (its eq. 8 sums every contact of the domain): the strain energy
+  of *every* contact whose contact point lies in the crown, grain-grain, wall and projectile:
+  ``es_all = es_grain + es_wall + es_projectile``, with ``es_grain`` (grain-grain) and
+  ``es_wall`` (grain-wall) the parts of ``es = es_grain + es_wall``. Only ``es_all`` leads the
+  central crown's kinetic energy as in the paper's Fig. 2a: the projectile contact is where the
+  energy enters.
 
 Whole sample (one value per frame):
 
@@ -139,6 +145,10 @@ class Energies(AnalysisBase):
             column("es", "J", "es_normal + es_tangential"),
             column("es_projectile", "J", "strain energy of projectile-grain contacts with contact "
                                          "point in the crown (not in es)"),
+            column("es_grain", "J", "part of es in grain-grain contacts"),
+            column("es_wall", "J", "part of es in grain-wall contacts"),
+            column("es_all", "J", "the paper's Es(D): every contact whose contact point is in the "
+                                  "crown, es_grain + es_wall + es_projectile"),
         ),
         "sample": (
             column("ek_material", "J", "kinetic energy of all grains"),
@@ -213,6 +223,8 @@ class Energies(AnalysisBase):
         cc = s.contact_crown
         w = s.wall
         wc = s.wall_crown
+        es_grain = crown_sum(cc[gg], en[gg] + et[gg], n)
+        es_wall_c = crown_sum(wc, w.es_normal + w.es_tangential, n)
         es_n = crown_sum(cc[gg], en[gg], n) + crown_sum(wc, w.es_normal, n)
         es_t = crown_sum(cc[gg], et[gg], n) + crown_sum(wc, w.es_tangential, n)
         crowns = {
@@ -224,6 +236,9 @@ class Energies(AnalysisBase):
         }
         crowns["ek"] = crowns["ek_trans"] + crowns["ek_rot"]
         crowns["es"] = es_n + es_t
+        crowns["es_grain"] = es_grain
+        crowns["es_wall"] = es_wall_c
+        crowns["es_all"] = es_grain + es_wall_c + crowns["es_projectile"]
 
         proj = s.p.is_projectile
         ek = tr + rot

@@ -17,6 +17,16 @@ rest) are ignored. Without any projectile contact, counting starts at the first 
 Events depend on the dump interval (a contact that opens and closes between two frames is not
 seen), which is why the paper tracks cumulative counts.
 
+Real openings (gap-tolerant): an opening counted above is *raw*: it includes the chatter of
+almost-unloaded contacts whose overlap flickers around zero. A raw opening becomes *pending*;
+at each later frame fed, a pending pair that is in the contact list again is *closed*
+(chatter: ``openings_closed_cum``), and one whose gap |x_1 - x_2| - r_1 - r_2 (from the
+particles' current positions and radii) exceeds the tolerance ``analysis.opening_gap_rm`` x RM
+(default 0.01 Rm) is a *real* opening (``openings_real_cum``), counted once, at that frame, in
+the crown of its contact point when it left the list. A pair still pending at the end is
+neither (``openings_pending``, sample). The share of chatter is
+openings_closed_cum / openings_cum.
+
 Implementation: sorted int64 keys matched with :func:`numpy.searchsorted` (same indices as
 :func:`numpy.intersect1d`), :func:`numpy.bincount`; no Python loop over contacts.
 """
@@ -92,7 +102,16 @@ class Events(AnalysisBase):
                   for k, meaning in zip(EVENT_NAMES, ("contact openings", "contact creations",
                                                       "weak -> strong transfers",
                                                       "strong -> weak transfers")))
-    columns = {"crowns": _cols, "sample": _cols}
+    _gap_cols = (
+        column("openings_real_cum", "-", "cumulative openings whose gap then exceeded "
+                                         "opening_gap_rm (real openings)", "int64"),
+        column("openings_closed_cum", "-", "cumulative openings that closed again before their "
+                                           "gap exceeded opening_gap_rm (chatter)", "int64"),
+    )
+    columns = {"crowns": _cols + _gap_cols,
+               "sample": _cols + _gap_cols + (
+                   column("openings_pending", "-", "raw openings neither closed nor real yet",
+                          "int64"),)}
 
     def _prepare(self, context) -> None:
         self._start = context.impact_step
@@ -100,6 +119,12 @@ class Events(AnalysisBase):
         n = context.crowns.n
         self._cum = {k: np.zeros(n) for k in EVENT_NAMES}
         self._tot = {k: 0.0 for k in EVENT_NAMES}
+        self._rm = float(context.params.get("RM", 1.0))
+        self._pend_keys = np.empty(0, np.int64)  # sorted keys of the pending raw openings
+        self._pend_crown = np.empty(0, np.int64)
+        for k in ("openings_real", "openings_closed"):
+            self._cum[k] = np.zeros(n)
+            self._tot[k] = 0.0
 
     def _single_frame(self, s: FrameState):
         keys = s.gg_keys
@@ -113,8 +138,46 @@ class Events(AnalysisBase):
             for k in EVENT_NAMES:
                 self._cum[k] = self._cum[k] + ev[k]
                 self._tot[k] += ev[k + "_total"]
+            self._follow_openings(s, keys)
         self._prev = (keys, strong, crown)
         if s.snapshot:
-            crowns = {f"{k}_cum": self._cum[k].copy() for k in EVENT_NAMES}
-            sample = {f"{k}_cum": self._tot[k] for k in EVENT_NAMES}
+            names = EVENT_NAMES + ("openings_real", "openings_closed")
+            crowns = {f"{k}_cum": self._cum[k].copy() for k in names}
+            sample = {f"{k}_cum": self._tot[k] for k in names}
+            sample["openings_pending"] = float(self._pend_keys.size)
             self.record(crowns, sample)
+
+    def _follow_openings(self, s: FrameState, keys: np.ndarray) -> None:
+        """Add this transition's raw openings to the pending ones, then resolve the pending:
+        back in the list (closed), or gap above the tolerance (real)."""
+        prev_keys, _, prev_crown = self._prev
+        opened = ~np.isin(prev_keys, keys, assume_unique=True)
+        pk = np.concatenate([self._pend_keys, prev_keys[opened]])
+        pc = np.concatenate([self._pend_crown, prev_crown[opened]])
+        if pk.size == 0:
+            return
+        n = s.crowns.n
+        closed = np.isin(pk, keys)
+        gap = self._gap(s, pk)
+        real = ~closed & (gap > s.settings.opening_gap_rm * self._rm)
+        for name, mask in (("openings_closed", closed), ("openings_real", real)):
+            self._cum[name] = self._cum[name] + crown_sum(pc[mask], None, n)
+            self._tot[name] += float(mask.sum())
+        keep = ~closed & ~real
+        order = np.argsort(pk[keep], kind="stable")
+        self._pend_keys, self._pend_crown = pk[keep][order], pc[keep][order]
+
+    @staticmethod
+    def _gap(s: FrameState, pair_keys: np.ndarray) -> np.ndarray:
+        """Gap |x1 - x2| - r1 - r2 of each pair at this frame, m (+inf if a grain is gone)."""
+        p = s.p
+        id1, id2 = pair_keys >> 32, pair_keys & 0xFFFFFFFF
+        out = np.full(pair_keys.size, np.inf)
+        i = np.minimum(np.searchsorted(p.id, id1), max(p.id.size - 1, 0))
+        j = np.minimum(np.searchsorted(p.id, id2), max(p.id.size - 1, 0))
+        if p.id.size == 0:
+            return out
+        ok = (p.id[i] == id1) & (p.id[j] == id2)
+        i, j = i[ok], j[ok]
+        out[ok] = np.hypot(p.x[i] - p.x[j], p.y[i] - p.y[j]) - p.radius[i] - p.radius[j]
+        return out

@@ -2,7 +2,9 @@
 
 Per frame, mean_fn is the mean normal force over all grain-grain contacts of the whole sample
 (projectile contacts excluded, counted in ``n_projectile_contacts``). A grain-grain contact is
-strong if Fn > mean_fn, weak otherwise. Contacts belong to a crown by contact point.
+strong if Fn exceeds the threshold of the scene key ``analysis.strong_threshold`` (default:
+mean_fn; see :mod:`postproc.state`), weak otherwise; ``fn_threshold`` reports it (per crown;
+for the sample, NaN with the ``crown`` threshold). Contacts belong to a crown by contact point.
 
 Columns per crown: ``n_contacts``, ``n_strong``, ``n_weak`` (grain-grain), and the kinetic
 energy of the strongly / weakly loaded grains (by centre) ``ek_strong_particles``,
@@ -25,15 +27,19 @@ class Networks(AnalysisBase):
     name = "networks"
     _counts = (
         column("n_contacts", "-", "grain-grain contacts (delta > 0), by contact point", "int64"),
-        column("n_strong", "-", "of which strong (Fn > mean_fn of the whole sample)", "int64"),
-        column("n_weak", "-", "of which weak (Fn <= mean_fn)", "int64"),
+        column("n_strong", "-", "of which strong (Fn > fn_threshold)", "int64"),
+        column("n_weak", "-", "of which weak (Fn <= fn_threshold)", "int64"),
         column("ek_strong_particles", "J", "kinetic energy of the strongly loaded grains"),
         column("ek_weak_particles", "J", "kinetic energy of the weakly loaded grains"),
     )
+    _threshold = column("fn_threshold", "N", "strong/weak threshold (analysis.strong_threshold: "
+                                             "sample or release mean; crown: the crown's mean; "
+                                             "sample table NaN for crown)")
     columns = {
-        "crowns": _counts,
+        "crowns": (*_counts, _threshold),
         "sample": (
             column("mean_fn", "N", "mean normal force of the grain-grain contacts"),
+            _threshold,
             *_counts,
             column("n_projectile_contacts", "-", "projectile-grain contacts", "int64"),
         ),
@@ -59,8 +65,15 @@ class Networks(AnalysisBase):
             "ek_strong_particles": crown_sum(pc[sp], ek[sp], n),
             "ek_weak_particles": crown_sum(pc[wp], ek[wp], n),
         }
+        mode = s.settings.strong_threshold
+        level = {"sample": s.mean_fn, "crown": float("nan"),
+                 "release": s.settings.release_mean_fn if s.settings.release_mean_fn is not None
+                 else s.mean_fn}[mode]
+        crowns["fn_threshold"] = (s.crown_mean_fn.copy() if mode == "crown"
+                                  else np.full(n, level, dtype=float))
         sample = {
             "mean_fn": s.mean_fn,
+            "fn_threshold": level,
             "n_contacts": float(gg.sum()),
             "n_strong": float(strong.sum()),
             "n_weak": float(weak.sum()),

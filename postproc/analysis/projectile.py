@@ -5,6 +5,13 @@ From the dumps (one row per particle-dump frame): centre ``x, y`` (m), ``vx, vy`
 contacts with delta > 0 plus wall contacts), ``fx, fy`` = total *contact* force on the
 projectile (grains + walls, N; gravity excluded), ``y_low`` = y - r (lowest point, m).
 
+Table ``first_contact`` (one row, none if the projectile never touches a grain): the first
+grain the projectile touches, at the first frame fed with a projectile-grain contact (every
+step in a live run; the largest Fn if several): its id, the offset of its centre from the
+projectile's, ``dx = x_g - x_p``, ``dy = y_g - y_p``, and ``offset_deg`` = atan2(|dx|, -dy),
+the angle between the line of centres and the downward vertical (0: the grain is right under
+the projectile, a head-on normal impact).
+
 A run without particle dump (projectile-only outputs) gets the same table from projectile.txt:
 fx, fy there include gravity, so m g is added back to fy when GRAVITY == 1 to keep the
 contact-force meaning; n_contacts is then unknown (-1).
@@ -40,12 +47,37 @@ class Projectile(AnalysisBase):
         column("fx", "N", "total contact force x (gravity excluded)"),
         column("fy", "N", "total contact force y (gravity excluded)"),
         column("y_low", "m", "lowest point y - r"),
+    ), "first_contact": (
+        column("step", "-", "time step of the first projectile-grain contact", "int64"),
+        column("time", "s", "its time"),
+        column("grain_id", "-", "id of the first grain touched", "int64"),
+        column("dx", "m", "x of that grain's centre - x of the projectile's"),
+        column("dy", "m", "y of that grain's centre - y of the projectile's"),
+        column("offset_deg", "deg", "angle of the line of centres from the downward vertical"),
     )}
 
     def _prepare(self, context) -> None:
         self._rows: list[tuple] = []
+        self._first: tuple | None = None
+
+    def _find_first(self, s: FrameState) -> None:
+        p, c = s.p, s.c
+        if not len(c):
+            return
+        i, j = s.rows
+        proj = p.is_projectile
+        pg = proj[i] ^ proj[j]
+        if not pg.any():
+            return
+        k = np.flatnonzero(pg)[int(np.argmax(s.fn[pg]))]
+        g, r = (j[k], i[k]) if proj[i[k]] else (i[k], j[k])
+        dx, dy = float(p.x[g] - p.x[r]), float(p.y[g] - p.y[r])
+        self._first = (int(s.step), int(p.id[g]), dx, dy,
+                       float(np.degrees(np.arctan2(abs(dx), -dy))))
 
     def _single_frame(self, s: FrameState):
+        if self._first is None:
+            self._find_first(s)
         if not s.snapshot:
             return
         p = s.p
@@ -72,6 +104,12 @@ class Projectile(AnalysisBase):
         df["step"] = df["step"].astype(np.int64)
         df["n_contacts"] = df["n_contacts"].astype(np.int64)
         results.projectile = df
+        first = [self._first] if self._first is not None else []
+        fc = pd.DataFrame(first, columns=["step", "grain_id", "dx", "dy", "offset_deg"])
+        fc.insert(1, "time", fc["step"].to_numpy(float) * self.context.dt)
+        results.first_contact = fc.astype({"step": np.int64, "grain_id": np.int64,
+                                           "time": float, "dx": float, "dy": float,
+                                           "offset_deg": float})
 
 
 def _with_release_row(log_df: pd.DataFrame, params: Mapping[str, Any], m: float, g: float

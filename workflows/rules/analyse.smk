@@ -18,9 +18,10 @@ rule analyse:
         out=output_dir,
         analyses=analyses_arg,
         crown_width=crown_width,
+        settings=analysis_settings,
     shell:
         "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q}"
-        " --crown-width-rm {params.crown_width:q} -q > {log:q} 2>&1"
+        " --crown-width-rm {params.crown_width:q} --settings {params.settings:q} -q > {log:q} 2>&1"
 
 
 rule figures:

@@ -160,6 +160,12 @@ def crown_width(wildcards):
     return RUNS[wildcards.run].scene["crowns"]["width_rm"]
 
 
+def analysis_settings(wildcards):
+    """The scene's analysis settings (postproc/settings.py) as compact JSON, passed to every
+    command that runs the analyses (--settings)."""
+    return json.dumps(RUNS[wildcards.run].scene.get("analysis") or {}, separators=(",", ":"), sort_keys=True)
+
+
 def swept_scenes():
     return sorted({run.scene_name for run in RUNS.values() if run.swept})
 

@@ -72,10 +72,12 @@ rule live:
         analyses=analyses_arg,
         table_every=table_every,
         crown_width=crown_width,
+        settings=analysis_settings,
         workers=live_workers,
     shell:
         "postproc live --tables {params.tables:q} --analyses {params.analyses:q}"
         " --table-every {params.table_every:q} --crown-width-rm {params.crown_width:q}"
+        " --settings {params.settings:q}"
         " --scene-name {wildcards.run:q} --workers {params.workers:q} --"
         " -var OUT {params.out:q}"
         " $(postproc checkpoint {params.out:q} --fallback {input.restart:q} --key={params.vars:q}"

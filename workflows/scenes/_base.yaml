@@ -48,4 +48,10 @@ numerics:
   checkpoint_dt: 0.5      # [s]
 crowns:
   width_rm: 6.0           # [Rm] thickness of the concentric crowns (paper: 6 Rm)
+analysis:                 # choices of definition (postproc/settings.py, postproc/README.md)
+  crowns: bed             # bed: ejected grains in no crown; distance: by centre only (the old rule)
+  strong_threshold: sample  # sample | crown | release: the mean Fn separating strong from weak
+  opening_gap_rm: 0.01    # [Rm] an opening is real once the pair's gap exceeds this
+  onset_fraction: 0.1     # [-] KE onset of a crown: first time its KE reaches this share of its peak
+  front_min_grains: 10    # [-] front-speed fit: crowns >= 1 with at least this many grains
 analyses: [energies, coordination, networks, events, ejecta, ke_peaks, projectile]
