@@ -48,6 +48,7 @@ docs: setup
 	.venv/bin/postproc render results/paper/impact --out results/paper/render-docs \
 		--tables results/paper/tables --width 1200 --height 700
 	$(PYTHON) scripts/paper_docs.py
+	$(PYTHON) scripts/reproduction.py results/paper/tables --out docs/reproduction.md
 	$(PYTHON) scripts/scene_speedup.py
 	HARD_CASES_JSON=results/hard_cases.json $(PYTHON) -m pytest -q tests/validation/test_hard_cases.py \
 		&& $(PYTHON) scripts/gen_hard_cases_table.py results/hard_cases.json

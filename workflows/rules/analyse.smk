@@ -58,3 +58,18 @@ rule sweep_table:
         runs=sweep_items,
     shell:
         "postproc collect {params.runs} --out {output:q} > {log:q} 2>&1"
+
+
+# the reproduction report (scripts/reproduction.py): the paper's statements against one run's
+# tables; docs/reproduction.md is this file for the paper scene
+rule reproduction:
+    input:
+        "results/{run}/tables/summary.json",
+    output:
+        "results/{run}/reproduction.md",
+    log:
+        "results/{run}/reproduction.log",
+    params:
+        tables=lambda wildcards, input: str(Path(input[0]).parent),
+    shell:
+        "python scripts/reproduction.py {params.tables:q} --out {output:q} > {log:q} 2>&1"
