@@ -16,6 +16,7 @@ from conftest import REPO
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader, fast_parser_available
 from postproc.pipeline import analyse
+from postproc.settings import configure
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
@@ -34,7 +35,13 @@ def test_kinetic_energy_matches_liggghts(impacts_12x8, tmp_path):
 
 
 def test_crowns_sum_to_sample_and_budget(impacts_12x8, tmp_path):
-    analyse(impacts_12x8["friction"], tmp_path)
+    # the distance-only crowns (analysis.crowns = distance) hold every grain; the default bed
+    # crowns leave the ejected grains out (test_bed_crowns_and_ejecta_sum_to_sample)
+    configure({"crowns": "distance"})
+    try:
+        analyse(impacts_12x8["friction"], tmp_path)
+    finally:
+        configure(None)
     c = pd.read_parquet(tmp_path / "crowns.parquet")
     s = pd.read_parquet(tmp_path / "sample.parquet").set_index("step")
     g = c.groupby("step").sum()
@@ -47,6 +54,21 @@ def test_crowns_sum_to_sample_and_budget(impacts_12x8, tmp_path):
     assert s["e_input"].iloc[0] > s["e_projectile_release"].iloc[0] > 5.9e4  # 1/2 m 20^2
     assert s["w_friction"].iloc[-1] > 0.05 * s["e_input"].iloc[0]  # friction dissipates
     assert (s["openings_cum"].diff().dropna() >= 0).all()
+
+
+def test_bed_crowns_and_ejecta_sum_to_sample(impacts_12x8, tmp_path):
+    analyse(impacts_12x8["friction"], tmp_path)  # default: analysis.crowns = bed
+    c = pd.read_parquet(tmp_path / "crowns.parquet")
+    s = pd.read_parquet(tmp_path / "sample.parquet").set_index("step")
+    g = c.groupby("step").sum()
+    n_grains = json.loads((impacts_12x8["friction"] / "run.json").read_text())["params"]["n_grains"]
+    # every grain is in exactly one crown or ejected; the crowns' KE plus the ejecta's is the
+    # grains' KE; contacts (never on an ejected grain) are all in crowns
+    np.testing.assert_array_equal(g["n_particles"] + s["n_ejecta"], n_grains)
+    np.testing.assert_allclose(g["ek"] + s["ek_ejecta"], s["ek_material"], rtol=1e-12)
+    np.testing.assert_array_equal(g["n_contacts"], s["n_contacts"])
+    np.testing.assert_allclose(g["es_all"], s["es"], rtol=1e-12)  # es_all: every contact
+    assert s["n_ejecta"].max() > 0  # the test bed does eject grains
 
 
 def test_frictionless_closure(impacts_12x8, tmp_path):

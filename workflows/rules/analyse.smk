@@ -69,6 +69,8 @@ rule reproduction:
         "results/{run}/reproduction.md",
     log:
         "results/{run}/reproduction.log",
+    conda:
+        "../envs/postproc.yaml"
     params:
         tables=lambda wildcards, input: str(Path(input[0]).parent),
     shell:
