@@ -30,9 +30,10 @@ for _suffix, _tables, _runs in table_groups(live=False):
             out=output_dir,
             analyses=analyses_arg,
             crown_width=crown_width,
+            settings=analysis_settings,
         shell:
             "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q}"
-            " --crown-width-rm {params.crown_width:q} > {log:q} 2>&1"
+            " --crown-width-rm {params.crown_width:q} --settings {params.settings:q} > {log:q} 2>&1"
 
 
 rule figures:
@@ -76,3 +77,21 @@ rule sweep_table:
         runs=sweep_items,
     shell:
         "postproc collect {params.runs:q} --out {output.table:q} > {log:q} 2>&1"
+
+
+# the reproduction report (scripts/reproduction.py): the paper's statements against one run's
+# tables; docs/reproduction.md is this file for the paper scene
+rule reproduction:
+    input:
+        "results/{run}/tables/summary.json",
+    output:
+        "results/{run}/reproduction.md",
+    log:
+        "results/{run}/reproduction.log",
+    conda:
+        "../envs/postproc.yaml"
+    params:
+        tables=lambda wildcards, input: str(Path(input[0]).parent),
+        script=own("scripts/reproduction.py"),
+    shell:
+        "python {params.script:q} {params.tables:q} --out {output:q} > {log:q} 2>&1"

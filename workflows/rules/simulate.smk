@@ -93,6 +93,7 @@ for _suffix, _tables, _runs in table_groups(live=True):
             analyses=analyses_arg,
             table_every=table_every,
             crown_width=crown_width,
+            settings=analysis_settings,
             workers=live_workers,
         shell:
             # postproc live runs the deck in the workflow's folder (its includes are relative)
@@ -101,5 +102,5 @@ for _suffix, _tables, _runs in table_groups(live=True):
             " && TABLES=$(realpath -m {params.tables:q})"
             " && (cd {params.base:q} && postproc live --tables $TABLES --analyses {params.analyses:q}"
             " --table-every {params.table_every:q} --crown-width-rm {params.crown_width:q}"
-            " --scene-name {wildcards.run:q} --workers {params.workers:q} --"
+            " --settings {params.settings:q} --scene-name {wildcards.run:q} --workers {params.workers:q} --"
             " -var OUT {params.out_abs:q} $ARGS {params.vars}) >> {log:q} 2>&1"
