@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from helpers import IMPACT_DECK, NO_DUMPS, REPO, Impact, impact_vars, loadavg, log, run_liggghts, stats
+from helpers import NO_DUMPS, REPO, Impact, impact_vars, loadavg, log, run_liggghts, stats
 
 TARGET = 2.0
 _LOOP = re.compile(r"^Loop time of ([0-9.eE+-]+) on", re.M)
@@ -117,7 +117,8 @@ def report_lines(p6: dict[str, Any]) -> list[str]:
          f"interleaved per repeat; load averages {p6['loadavg'][0]} .. {p6['loadavg'][-1]}.", "",
          "| configuration | wall | vs dump-free | inside LIGGGHTS (steps + contact filling) | that / dump-free loop |",
          "|---|---|---|---|---|"]
-    L.append(f"| LIGGGHTS, dump-free (`liggghts -in`) | {fmt_s(ref)} | x1.00 | loop {fmt_s(p6['dumpfree_loop'])} | x1.00 |")
+    L.append(f"| LIGGGHTS, dump-free (`liggghts -in`) | {fmt_s(ref)} | x1.00 | "
+             f"loop {fmt_s(p6['dumpfree_loop'])} | x1.00 |")
     for name in ("live, 2 workers", "live, 1 worker"):
         L.append(f"| `postproc live`, {name.split(', ')[1]} | {fmt_s(p6['runs'][name])} | "
                  f"**x{p6['ratio'][name]:.2f}** | {fmt_s(p6['inside_liggghts'][name])} | "

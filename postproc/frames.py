@@ -15,7 +15,6 @@ import numpy as np
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS, PARTICLE_TYPE_PROJECTILE
 from postproc.io.dump import DumpError, RawFrame
 
-
 _ID_LIMIT = 1 << 31
 
 
@@ -69,7 +68,7 @@ class ParticleFrame:
     fwall_y: np.ndarray
 
     @classmethod
-    def from_raw(cls, raw: RawFrame) -> "ParticleFrame":
+    def from_raw(cls, raw: RawFrame) -> ParticleFrame:
         """Build from a parsed ``dump custom`` frame (columns of ``PARTICLE_COLUMNS``)."""
         order = np.argsort(raw.data[:, 0], kind="stable")
         data = raw.data[order]
@@ -85,7 +84,7 @@ class ParticleFrame:
     def __len__(self) -> int:
         return int(self.id.size)
 
-    def copy(self) -> "ParticleFrame":
+    def copy(self) -> ParticleFrame:
         """A frame owning its arrays (a live frame's arrays may be views of LIGGGHTS memory)."""
         return ParticleFrame(self.step, *(np.array(getattr(self, c.name)) for c in PARTICLE_COLUMNS))
 
@@ -140,7 +139,7 @@ class ContactFrame:
     delta: np.ndarray
 
     @classmethod
-    def from_raw(cls, raw: RawFrame) -> "ContactFrame":
+    def from_raw(cls, raw: RawFrame) -> ContactFrame:
         """Build from a parsed ``dump local`` frame (columns of ``CONTACT_COLUMNS``)."""
         fields = {}
         for i, c in enumerate(CONTACT_COLUMNS):
@@ -149,14 +148,14 @@ class ContactFrame:
         return cls(step=raw.step, **fields)
 
     @classmethod
-    def empty(cls, step: int) -> "ContactFrame":
+    def empty(cls, step: int) -> ContactFrame:
         """A frame without rows."""
         return cls.from_raw(RawFrame(step, np.empty((0, len(CONTACT_COLUMNS)))))
 
     def __len__(self) -> int:
         return int(self.id1.size)
 
-    def copy(self) -> "ContactFrame":
+    def copy(self) -> ContactFrame:
         """A frame owning its arrays."""
         return ContactFrame(self.step, *(np.array(getattr(self, c.name)) for c in CONTACT_COLUMNS))
 
@@ -165,7 +164,7 @@ class ContactFrame:
         """Shape ``(m,)`` int64 unordered pair keys."""
         return pair_keys(self.id1, self.id2)
 
-    def touching(self) -> "ContactFrame":
+    def touching(self) -> ContactFrame:
         """The rows with ``delta > 0`` (actual contacts)."""
         mask = self.delta > 0.0
         if mask.all():  # a live frame lists touching pairs only: nothing to drop

@@ -12,7 +12,8 @@ Impact point
     point is the fallback when the projectile never touches.
 
 Crowns
-    Crown k of width w (the scene's ``crowns.width_rm``, 6 Rm as in the paper) holds the points whose distance d to the impact point
+    Crown k of width w (the scene's ``crowns.width_rm``, 6 Rm as in the paper) holds the points
+    whose distance d to the impact point
     satisfies k w <= d < (k + 1) w (so d = k w exactly belongs to crown k). The sample lies
     below the impact point, so the crowns are in effect half-annuli; the rule uses the distance
     only (no y cut), so that every grain is in exactly one crown and crown sums equal the
@@ -71,7 +72,7 @@ def fallback_impact_point(params: Mapping[str, Any]) -> ImpactPoint:
     return ImpactPoint(float(params["x_impact"]), float(params["y_touch"]) - rp, None, "run.json")
 
 
-def first_impact(frames: Iterable[tuple["ParticleFrame", "ContactFrame | None"]],
+def first_impact(frames: Iterable[tuple[ParticleFrame, ContactFrame | None]],
                  params: Mapping[str, Any], dt: float, g: float) -> tuple[ImpactPoint | None, int | None]:
     """The first impact frame and the impact point (the rule of the module docstring).
 
@@ -150,7 +151,7 @@ class Crowns:
 
     @classmethod
     def covering(cls, centre: ImpactPoint, width: float, x: np.ndarray, y: np.ndarray,
-                 radius: np.ndarray | float = 0.0) -> "Crowns":
+                 radius: np.ndarray | float = 0.0) -> Crowns:
         """Crowns enough to hold every disc of centre ``(x, y)`` and ``radius`` (shape (n,), m)."""
         if width <= 0:
             raise ValueError(f"crown width must be positive, got {width}")

@@ -15,7 +15,7 @@ from __future__ import annotations
 import shlex
 import shutil
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 #: Executable names, looked up on PATH.
 LIGGGHTS = "liggghts"

@@ -37,7 +37,7 @@ class Material:
     poisson: float
 
     @classmethod
-    def from_params(cls, params: Mapping[str, Any]) -> "Material":
+    def from_params(cls, params: Mapping[str, Any]) -> Material:
         """From run.json params: ``G`` (shear modulus, Pa) and ``NU``."""
         g, nu = float(params["G"]), float(params["NU"])
         return cls(youngs=2.0 * g * (1.0 + nu), poisson=nu)

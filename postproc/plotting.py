@@ -81,7 +81,7 @@ def _save(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:
     written = []
     for fmt in FORMATS:
         path = out_dir / f"{name}.{fmt}"
-        atomic_write(path, lambda tmp: fig.savefig(
+        atomic_write(path, lambda tmp, fmt=fmt: fig.savefig(
             tmp, format=fmt, dpi=150, bbox_inches="tight",
             metadata={"CreationDate": None} if fmt == "pdf" else None))
         written.append(path)

@@ -81,7 +81,7 @@ class DumpSource:
         self.truncated_at = last
 
     @classmethod
-    def open(cls, folder: RunFolder, allow_truncated: bool = False) -> "DumpSource | None":
+    def open(cls, folder: RunFolder, allow_truncated: bool = False) -> DumpSource | None:
         """The dumps of ``folder``; None without a particle dump (projectile-only runs)."""
         if not folder.particles.is_file():
             return None
@@ -227,7 +227,7 @@ class Run:
 
     @classmethod
     def open(cls, run_dir: Path | str, crown_width_rm: float | None = None,
-             allow_truncated: bool = False) -> "Run":
+             allow_truncated: bool = False) -> Run:
         """Open a finished run folder.
 
         Parameters
@@ -247,7 +247,7 @@ class Run:
     def from_frames(cls, frames: Sequence[tuple[ParticleFrame, ContactFrame | None]],
                     params: dict[str, Any], dt: float, *, crowns: Crowns | None = None,
                     impact: ImpactPoint | None = None, impact_step: int | None = None,
-                    material: Material | None = None, walls: Walls | None = None) -> "Run":
+                    material: Material | None = None, walls: Walls | None = None) -> Run:
         """A run over frames held in memory (tests, examples).
 
         ``params`` needs ``RM`` unless ``crowns`` is given; ``impact``/``impact_step`` replace

@@ -59,7 +59,7 @@ class AnalysisSettings:
             raise ValueError(f"analysis.onset_fraction = {self.onset_fraction}: must be in (0, 1)")
 
     @classmethod
-    def from_mapping(cls, values: Mapping[str, Any] | None) -> "AnalysisSettings":
+    def from_mapping(cls, values: Mapping[str, Any] | None) -> AnalysisSettings:
         values = dict(values or {})
         known = {f for f in cls.__dataclass_fields__ if f != "release_mean_fn"}
         unknown = set(values) - known
@@ -73,7 +73,7 @@ class AnalysisSettings:
         out.pop("release_mean_fn")
         return out
 
-    def bound(self, release_mean_fn: float) -> "AnalysisSettings":
+    def bound(self, release_mean_fn: float) -> AnalysisSettings:
         return replace(self, release_mean_fn=float(release_mean_fn))
 
 

@@ -3,8 +3,9 @@
 * ``crowns[k]``: ``h`` (inner distance, m), ``ke_peak_time`` (s) and ``ke_peak`` (J): time and
   value of the largest crown kinetic energy within the propagation window, the first
   :data:`PEAK_WINDOW` seconds (from the ``peaks`` table of the ke_peaks analysis, which sees
-  every frame fed, when it ran; else from the crowns table's rows) (the paper's Fig. 2b peaks; later maxima come from the
-  projectile falling back or the sample rearranging during the balance recovery); ``openings_stop_time`` (s): the earliest dump time
+  every frame fed, when it ran; else from the crowns table's rows) (the paper's Fig. 2b
+  peaks; later maxima come from the projectile falling back or the sample rearranging during
+  the balance recovery); ``openings_stop_time`` (s): the earliest dump time
   after which the crown's cumulative openings grow by less than 1 % of their final value
   (None without openings).
 * ``front``: a least-squares line ``t_peak = t0 + d / c`` through (crown mid-distance

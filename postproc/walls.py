@@ -35,7 +35,7 @@ class Walls:
     right: float | None
 
     @classmethod
-    def from_params(cls, params: Mapping[str, Any]) -> "Walls":
+    def from_params(cls, params: Mapping[str, Any]) -> Walls:
         """From run.json params WALL_BOTTOM, WALL_SIDES, wall_ylo, wall_xlo, wall_xhi."""
         bottom = float(params["wall_ylo"]) if int(params.get("WALL_BOTTOM", 0)) == 1 else None
         sides = int(params.get("WALL_SIDES", 0)) == 1
@@ -44,7 +44,7 @@ class Walls:
         return cls(bottom, left, right)
 
     @classmethod
-    def none(cls) -> "Walls":
+    def none(cls) -> Walls:
         """No walls."""
         return cls(None, None, None)
 

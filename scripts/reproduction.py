@@ -17,7 +17,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -229,7 +229,9 @@ def c_projectile(T: Tables):
 
 CHECKS: list[Check] = [
     ("2.2", "gravitational energy variation is negligible", "max abs(ep_gravity) < 5 % of e_input", c_gravity),
-    ("2.2", "(implicit) a crown's kinetic energy is the material's", "airborne grains < 10 % of the distance-only h = 12 Rm crown's KE after the front (else the bed-only crowns are needed)", c_ejecta),
+    ("2.2", "(implicit) a crown's kinetic energy is the material's",
+     "airborne grains < 10 % of the distance-only h = 12 Rm crown's KE after the front "
+     "(else the bed-only crowns are needed)", c_ejecta),
     ("3", "increase in the strain energy ... directly followed by an increase in its kinetic energy (Fig. 2a)",
      "crown 0: es_all starts no later than ek", c_es_leads_ek),
     ("3", "kinetic energy increases are time delayed (Fig. 2b)",
@@ -244,7 +246,8 @@ CHECKS: list[Check] = [
      "relative z drop of the first fitted crown > that of the last", c_z_less_far),
     ("3", "decrease in the total number of contacts ... mainly due to the weak force network (Fig. 5a)",
      "h = 12 Rm, release -> KE peak: contacts and weak contacts fall, more weak than strong change", c_contacts),
-    ("3", "transfers from weak to strong start when the kinetic energy starts increasing; strong to weak and openings only after (Fig. 6a)",
+    ("3", "transfers from weak to strong start when the kinetic energy starts increasing; "
+          "strong to weak and openings only after (Fig. 6a)",
      "h = 12 Rm: weak->strong starts no later than strong->weak and real openings", c_transfer_order),
     ("3/5", "contact transfers persist whereas contact openings stop (Fig. 6b)",
      "real-opening rate over the last third < 5 % of the first third's, transfers > 5 %", c_openings_stop),

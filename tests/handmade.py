@@ -12,13 +12,13 @@ from pathlib import Path
 from typing import Iterable, Sequence
 
 import numpy as np
+
 from postproc.analysis.base import Runner
-from postproc.run import Run
 from postproc.frames import ContactFrame, ParticleFrame
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.material import Material
-from postproc.state import FrameState
+from postproc.run import Run
 from postproc.walls import Walls
 
 PARTICLE_HEADER = " ".join(c.header for c in PARTICLE_COLUMNS)

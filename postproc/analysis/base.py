@@ -105,10 +105,10 @@ class Results(dict):
 
 
 #: name -> analysis class, in definition order.
-REGISTRY: dict[str, type["AnalysisBase"]] = {}
+REGISTRY: dict[str, type[AnalysisBase]] = {}
 
 
-def _register(cls: type["AnalysisBase"]) -> None:
+def _register(cls: type[AnalysisBase]) -> None:
     if cls.name in REGISTRY or cls.name in PRODUCTS:
         raise RegistryError(f"analysis name '{cls.name}' of {cls.__module__}.{cls.__qualname__} "
                             f"is already taken")
@@ -199,7 +199,7 @@ class AnalysisBase:
         self._results: Results | None = None
         self._crown_rows = _Rows(scalar=False)
         self._sample_rows = _Rows(scalar=True)
-        self.context: "Run | None" = None
+        self.context: Run | None = None
 
     def __getstate__(self) -> dict[str, Any]:
         # saved with a live checkpoint; the run is attached again at the resume
@@ -215,7 +215,7 @@ class AnalysisBase:
                                   "(run it with Runner.run first)")
         return self._results
 
-    def prepare(self, context: "Run") -> None:
+    def prepare(self, context: Run) -> None:
         """Reset and prepare for a pass over the frames of ``context``."""
         self.context = context
         self._results = None
@@ -265,7 +265,7 @@ class AnalysisBase:
         return value
 
     # hooks -------------------------------------------------------------
-    def _prepare(self, context: "Run") -> None:
+    def _prepare(self, context: Run) -> None:
         pass
 
     def _single_frame(self, state: FrameState) -> None:
@@ -337,7 +337,7 @@ class Runner:
 
     def __init__(self, analyses: Iterable[AnalysisBase],
                  progress: Callable[[Iterable], Iterable] | None = None,
-                 steps: Iterable[int] = (), settings: "AnalysisSettings | None" = None) -> None:
+                 steps: Iterable[int] = (), settings: AnalysisSettings | None = None) -> None:
         self.analyses = list(analyses)
         self.settings = settings
         self.progress = progress
@@ -349,7 +349,7 @@ class Runner:
         """Snapshot steps so far, int64."""
         return np.asarray(self._steps, dtype=np.int64)
 
-    def run(self, states: Iterable[FrameState], context: "Run", resume: bool = False) -> "Runner":
+    def run(self, states: Iterable[FrameState], context: Run, resume: bool = False) -> Runner:
         """Feed every state to every analysis, then conclude them all.
 
         ``resume``: the analyses carry the state of an interrupted pass (a live checkpoint);

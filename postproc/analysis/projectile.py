@@ -28,6 +28,7 @@ from postproc.analysis.base import AnalysisBase, Results, column
 from postproc.material import gravity_of, kinetic_energy
 from postproc.state import FrameState
 
+
 class Projectile(AnalysisBase):
     """Projectile table from the dumps (or from projectile.txt when no dump is written)."""
 

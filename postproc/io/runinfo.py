@@ -13,7 +13,7 @@ import logging
 import os
 import re
 import subprocess
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -142,8 +142,8 @@ def expected_steps(params: dict[str, Any]) -> list[int]:
 def _dump_steps(path: Path) -> list[int]:
     """Steps of the complete frames of a dump, in file order; RunInfoError naming the file and
     the frame if one is cut (fewer rows than its count, or a header cut)."""
-    from postproc.io.dump import DumpError, DumpReader  # noqa: PLC0415 (light import here)
     from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS  # noqa: PLC0415
+    from postproc.io.dump import DumpError, DumpReader  # noqa: PLC0415 (light import here)
 
     columns = CONTACT_COLUMNS if path.name == CONTACTS else PARTICLE_COLUMNS
     try:
@@ -253,7 +253,7 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
         "dt": params.get("dt"),
         "liggghts_version": liggghts_version(_banner_log(run_dir)),
         "git_revision": git_revision(),
-        "created_utc": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "effects": effects,
         "params": params,
         "units": units,

@@ -96,7 +96,10 @@ def test_killed_run_resumes_without_mixing_frames(small_deposit: Path, tmp_path:
     fa, fb = a.read(k).data, b.read(k).data
     state = slice(0, 9)  # id .. omegaz; wall forces are re-evaluated at the set-up
     np.testing.assert_array_equal(fa[np.argsort(fa[:, 0]), state], fb[np.argsort(fb[:, 0]), state])
-    steps = lambda p: [int(l.split()[0]) for l in p.read_text().splitlines() if l and not l.startswith("#")]
+    def steps(path):
+        return [int(line.split()[0]) for line in path.read_text().splitlines()
+                if line and not line.startswith("#")]
+
     assert steps(whole / "projectile.txt") == steps(killed / "projectile.txt")
 
     ta, tb = tmp_path / "ta", tmp_path / "tb"

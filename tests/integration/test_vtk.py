@@ -12,10 +12,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
-from pathlib import Path
-
 import xml.etree.ElementTree as ET
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pandas as pd

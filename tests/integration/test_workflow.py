@@ -40,7 +40,8 @@ def test_dry_run_plans_every_step(scene: str, impact_rules: dict, workflow_copy:
 
 
 def test_sweep_shares_one_deposition(workflow_copy: Path) -> None:
-    proc = snakemake(workflow_copy, "-n", "--cores", "2", "--forceall", "--configfile", "workflows/config/sweep-speed.yaml")
+    proc = snakemake(workflow_copy, "-n", "--cores", "2", "--forceall", "--configfile",
+                     "workflows/config/sweep-speed.yaml")
     assert proc.returncode == 0, proc.stderr[-3000:]
     counts = _job_counts(proc.stdout + proc.stderr)
     assert counts["deposit"] == 1 and counts["live"] == 3

@@ -143,8 +143,10 @@ def _config(**changes):
     ({"families.g_scale": [1, 2]}, "tiny: accuracy.families.g_scale.1 = 2: must be <= 1"),
     ({"families.size_rm": [[40, 20, 1]]}, "tiny: accuracy.families.size_rm.0 = [40, 20, 1]:"),
     ({"t_end": None}, "tiny: accuracy: 't_end' is a required property"),
-    ({"families.size_rm": [[60, 20]]}, "tiny: accuracy.families.size_rm = [60, 20]: must be at most the deposit's size"),
-    ({"families.size_rm": [[6, 20]]}, "tiny: accuracy.families.size_rm (6x20): sample.length_rm = 6.0: must be at least 4"),
+    ({"families.size_rm": [[60, 20]]},
+     "tiny: accuracy.families.size_rm = [60, 20]: must be at most the deposit's size"),
+    ({"families.size_rm": [[6, 20]]},
+     "tiny: accuracy.families.size_rm (6x20): sample.length_rm = 6.0: must be at least 4"),
 ])
 def test_config_errors_are_one_line(changes, message) -> None:
     with pytest.raises(SceneError) as info:

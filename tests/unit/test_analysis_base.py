@@ -10,4 +10,4 @@ from postproc.analysis.events import Events
 
 def test_results_before_conclude_raise():
     with pytest.raises(ResultsNotReady, match="before conclude"):
-        Events().results
+        _ = Events().results

@@ -4,8 +4,13 @@ printed step, and cutting dumps and projectile.txt at a checkpoint."""
 from __future__ import annotations
 
 from handmade import frame_text
-from postproc.io.checkpoint import (checkpoints, last_printed_step, prepare_run_dir,
-                                    truncate_dump_before, truncate_print_after)
+from postproc.io.checkpoint import (
+    checkpoints,
+    last_printed_step,
+    prepare_run_dir,
+    truncate_dump_before,
+    truncate_print_after,
+)
 
 ROW = [1, 1, 0.5, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 PRINT = "# step x y\n0 0.0 1.0\n100 0.0 0.9\n200 0.0 0.8\n300 0.0 0.7\n"

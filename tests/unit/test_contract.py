@@ -12,7 +12,7 @@ from postproc.io import contract
 
 def _dump_line_columns(deck: Path, dump_id: str) -> list[str]:
     text = deck.read_text().replace("&\n", " ")
-    line = next(l for l in text.splitlines() if l.strip().startswith(f"dump ") and dump_id in l)
+    line = next(l for l in text.splitlines() if l.strip().startswith("dump ") and dump_id in l)
     tokens = line.split()
     # dump ID group style N file columns...
     return tokens[tokens.index(dump_id) + 5:] if tokens[1] == dump_id else []

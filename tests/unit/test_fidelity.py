@@ -20,7 +20,7 @@ from postproc.frames import ContactFrame, ParticleFrame
 from postproc.geometry import EJECTED, Crowns, ImpactPoint
 from postproc.run import Run
 from postproc.settings import AnalysisSettings, configure, resolve
-from postproc.summary import fronts, front_fit_stderr, projectile_outcome
+from postproc.summary import front_fit_stderr, fronts, projectile_outcome
 from postproc.walls import Walls
 from tests.handmade import MAT
 

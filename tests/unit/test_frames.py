@@ -7,9 +7,9 @@ import numpy as np
 
 from handmade import write_dump
 from postproc.frames import ContactFrame, ParticleFrame, pair_keys
-from postproc.run import DumpSource
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
+from postproc.run import DumpSource
 
 
 def prow(i, x, y=0.0, t=1, r=0.5, m=1.0, vx=0.0):

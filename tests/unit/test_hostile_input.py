@@ -15,8 +15,17 @@ from postproc.cli import main
 from postproc.io.dump import DumpError
 from postproc.io.runinfo import RunInfoError, write_run_json
 from postproc.run import read_projectile_log
-from postproc.scene import (SceneError, _is_prime, check_semantics, estimate_run, expand_runs,
-                            load_scene, read_yaml, seed_prime, validate_against_schema)
+from postproc.scene import (
+    SceneError,
+    _is_prime,
+    check_semantics,
+    estimate_run,
+    expand_runs,
+    load_scene,
+    read_yaml,
+    seed_prime,
+    validate_against_schema,
+)
 
 SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 DEMO = load_scene(SCENE_DIR / "demo.yaml")
@@ -98,7 +107,8 @@ def test_a_huge_seed_is_refused_by_the_schema_not_a_hang(tmp_path: Path) -> None
 
 # ---------------------------------------------------------------- 6. meaningless scenes
 @pytest.mark.parametrize("changes, message", [
-    ({"numerics.t_end": 1e-5, "numerics.checkpoint_dt": 1e-5}, "numerics.t_end = 1e-05: must be longer than the projectile's flight"),
+    ({"numerics.t_end": 1e-5, "numerics.checkpoint_dt": 1e-5},
+     "numerics.t_end = 1e-05: must be longer than the projectile's flight"),
     ({"impact.speed": 0.0, "effects.gravity": False},
      "impact.speed = 0.0: must be > 0 when effects.gravity is false"),
     ({"sample.depth_rm": 20, "crowns.width_rm": 25.0},

@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 import postproc.analysis  # noqa: F401
-from postproc.analysis.base import (REGISTRY, AnalysisBase, RegistryError, ResultsNotReady, Runner,
-                                    build, column, declared_columns)
+from postproc.analysis.base import (
+    REGISTRY,
+    AnalysisBase,
+    RegistryError,
+    ResultsNotReady,
+    Runner,
+    build,
+    column,
+    declared_columns,
+)
 from postproc.frames import ContactFrame, ParticleFrame
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.pipeline import assemble

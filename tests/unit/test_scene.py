@@ -13,8 +13,7 @@ import pytest
 import yaml
 
 from conftest import REPO
-from postproc.scene import (DT_FRACTION_MAX, SceneError, expand_runs, impact_vars,
-                            load_scene, read_yaml)
+from postproc.scene import DT_FRACTION_MAX, SceneError, expand_runs, impact_vars, load_scene
 
 SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 

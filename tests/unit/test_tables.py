@@ -10,8 +10,15 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from postproc.tables import (column_docs, crowns_table, projectile_table, read_table, sample_table,
-                             write_json, write_parquet)
+from postproc.tables import (
+    column_docs,
+    crowns_table,
+    projectile_table,
+    read_table,
+    sample_table,
+    write_json,
+    write_parquet,
+)
 
 
 def test_column_docs_are_stored_in_the_parquet_metadata(tmp_path):

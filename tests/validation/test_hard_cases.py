@@ -35,13 +35,13 @@ import yaml
 
 from conftest import REPO, run_deck
 from postproc.analysis.energies import kinetic_energy_total, strain_energy_total
-from postproc.run import DumpSource
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
 from postproc.io.runinfo import parse_params, write_run_json
 from postproc.material import Material, kinetic_energy
 from postproc.pipeline import analyse
+from postproc.run import DumpSource
 from postproc.scene import DT_FRACTION_MAX, load_scene
 from postproc.state import FrameState
 from postproc.walls import Walls

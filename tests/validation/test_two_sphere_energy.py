@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 from conftest import run_deck
-from postproc.run import DumpSource
 from postproc.geometry import Crowns, ImpactPoint
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
 from postproc.material import Material
+from postproc.run import DumpSource
 from postproc.state import FrameState
 from postproc.walls import Walls
 

@@ -164,6 +164,5 @@ rule accuracy:
     run:
         if ACC is None:
             raise ValueError(
-                "the accuracy target needs an accuracy config: "
-                "--configfile workflows/config/accuracy.yaml"
+                "the accuracy target needs an accuracy config: " "--configfile workflows/config/accuracy.yaml"
             )

@@ -69,10 +69,7 @@ def _load_runs(cfg):
     results/_deposits/<key>/: scenes with the same sample share it, and no other scene file
     (broken or not, sorting first or not) is read to decide where it lives."""
     try:
-        runs = {
-            run.run_id: run
-            for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)", SCENE_DIR)
-        }
+        runs = {run.run_id: run for run in expand_runs(cfg, "workflows/config/default.yaml (with --config)", SCENE_DIR)}
     except SceneError as exc:
         sys.stderr.write(f"Error in the workflow input: {exc}\n")
         sys.exit(1)
@@ -228,9 +225,7 @@ def swept_scenes():
 
 def sweep_summaries(wildcards):
     return [
-        f"results/{r.run_id}/tables/summary.json"
-        for r in RUNS.values()
-        if r.scene_name == wildcards.scene and r.swept
+        f"results/{r.run_id}/tables/summary.json" for r in RUNS.values() if r.scene_name == wildcards.scene and r.swept
     ]
 
 
@@ -238,11 +233,7 @@ def sweep_items(wildcards):
     """The impact folders of the scene's sweep runs, the arguments of `postproc collect`
     (swept keys from their key=value folders, numbers from their summary.json); a list, so
     that the rule's `:q` quotes each folder."""
-    return [
-        f"results/{run.run_id}/impact"
-        for run in RUNS.values()
-        if run.scene_name == wildcards.scene and run.swept
-    ]
+    return [f"results/{run.run_id}/impact" for run in RUNS.values() if run.scene_name == wildcards.scene and run.swept]
 
 
 def vtk_outputs():
