@@ -19,7 +19,16 @@ from typing import Any
 REPO = Path(__file__).resolve().parents[1]
 SCENE_DIR = REPO / "workflows" / "scenes"
 PAPER_RUN = REPO / "results" / "paper" / "impact"
-PAPER_DEPOSIT = REPO / "results" / "paper" / "deposit" / "deposit.restart"
+
+
+def scene_deposit(scene: str) -> Path:
+    """The workflow's deposit of a scene: results/_deposits/<hash of its sample>/deposit.restart."""
+    from postproc.scene import deposit_key, load_scene
+
+    return REPO / "results" / "_deposits" / deposit_key(load_scene(SCENE_DIR / f"{scene}.yaml")) / "deposit.restart"
+
+
+PAPER_DEPOSIT = scene_deposit("paper")
 IMPACT_DECK = "decks/impact.lig"  # relative to the folder LIGGGHTS runs in (its includes are)
 
 TARGETS = {"p2_mrows_per_s": 3.0, "p3_peak_mb": 600.0, "p1_ratio": 1.3, "p4_speedup": 1.7}

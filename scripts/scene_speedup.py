@@ -24,7 +24,18 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from postproc.scene import SCENE_DIR, deposit_vars, impact_vars, load_scene, table_analyses, var_args  # noqa: E402
+from postproc.liggghts import liggghts_argv  # noqa: E402
+from postproc.scene import deposit_vars, impact_vars, load_scene, table_analyses  # noqa: E402
+
+SCENE_DIR = REPO / "workflows" / "scenes"
+
+
+def _files_mode(scene: dict) -> dict:
+    """The scene in the files mode: the comparison is of the outputs each scene writes and reads
+    (dumps and analyse, against projectile.txt alone), on the same trajectory."""
+    scene["numerics"]["mode"] = "files"
+    scene["analyses"] = [a for a in scene["analyses"] if a not in ("vtk", "render")]
+    return scene
 
 
 def _timed(cmd: list[str]) -> float:
@@ -34,12 +45,12 @@ def _timed(cmd: list[str]) -> float:
 
 
 def measure(scene_name: str, restart: Path, work: Path, repeats: int) -> dict:
-    scene = load_scene(SCENE_DIR / f"{scene_name}.yaml")
+    scene = _files_mode(load_scene(SCENE_DIR / f"{scene_name}.yaml"))
     sim, post = [], []
     for k in range(repeats):
         out = work / f"{scene_name}_{k}"
-        sim.append(_timed(["liggghts", "-echo", "none", "-in", "decks/impact.lig", "-var", "OUT", str(out),
-                           "-var", "DEPOSIT", str(restart), *var_args(impact_vars(scene)).split()]))
+        sim.append(_timed(liggghts_argv("decks/impact.lig", {"DEPOSIT": restart, **impact_vars(scene)},
+                                        out=out, stdbuf=False)))
         subprocess.run([sys.executable, "-m", "postproc", "provenance", str(out)], cwd=REPO, check=True,
                        capture_output=True)
         post.append(_timed([sys.executable, "-m", "postproc", "analyse", str(out),
@@ -58,8 +69,8 @@ def run_pair(full_name: str, only_name: str, repeats: int) -> dict:
     try:
         scene = load_scene(SCENE_DIR / f"{full_name}.yaml")
         dep = work / "deposit"
-        subprocess.run(["liggghts", "-echo", "none", "-in", "decks/deposit.lig", "-var", "OUT", str(dep),
-                        *var_args(deposit_vars(scene)).split()], cwd=REPO, check=True, capture_output=True)
+        subprocess.run(liggghts_argv("decks/deposit.lig", deposit_vars(scene), out=dep, stdbuf=False),
+                       cwd=REPO, check=True, capture_output=True)
         full = measure(full_name, dep / "deposit.restart", work, repeats)
         only = measure(only_name, dep / "deposit.restart", work, repeats)
     finally:

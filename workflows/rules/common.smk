@@ -14,7 +14,7 @@ sys.path.insert(0, str(BASEDIR))
 # rules call the `postproc` of the interpreter that runs this workflow (.venv)
 shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
-from postproc.analysis.base import REGISTRY, tables
+from postproc.analysis.base import REGISTRY, analysis_needs, tables
 from postproc.liggghts import prefix_shell
 from postproc.plotting import FIGURES
 from postproc.scene import (
@@ -142,8 +142,12 @@ IMPACT_DECKS = [own(p) for p in deck_inputs("decks/impact.lig")]
 
 
 def scene_tables(scene):
-    """The tables (names) the scene's analyses write, besides summary.json."""
+    """The tables (names) the scene's analyses write, besides summary.json. Without dumps (the
+    projectile alone, files mode) `postproc analyse` reads projectile.txt: the projectile table
+    only (the first grain touched needs the contacts)."""
     analyses = table_analyses(scene)
+    if not is_live(scene) and not any(analysis_needs(a) for a in analyses):
+        return ["projectile"]
     return [t for t in tables() if any(REGISTRY[a].columns.get(t) for a in analyses)]
 
 
