@@ -55,6 +55,9 @@ class Tables:
         self.summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
         self.t_end = float(self.sample["time"].max())
         self.t_short = min(self.t_end, SHORT_TIME)
+        # the run each figure names: its scene (live runs record it), else its folder
+        self.name = str(run.get("scene_name") or Path(str(run.get("run_dir", tables_dir))).parent.name
+                        or tables_dir.resolve().parent.name)
 
     def crown(self, h_rm: float) -> pd.DataFrame | None:
         """Rows of the crown whose inner distance is ``h_rm`` RM (None, logged, if absent)."""
@@ -93,13 +96,24 @@ def _window(df: pd.DataFrame, t_max: float) -> pd.DataFrame:
     return df[df["time"] <= t_max]
 
 
-def _axes(title: str, ylabel: str) -> tuple[plt.Figure, plt.Axes]:
+def _axes(title: str, ylabel: str, run: str = "") -> tuple[plt.Figure, plt.Axes]:
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     ax.set_xlabel("time t (s)")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)
+    if run:
+        fig.text(0.99, 0.005, f"run: {run}", ha="right", va="bottom", fontsize=7, color="grey")
     return fig, ax
+
+
+def distinct_colours(n: int) -> list:
+    """``n`` colours, no two alike: tab10, then tab20, then evenly spaced on turbo."""
+    if n <= 10:
+        return [matplotlib.colormaps["tab10"](i) for i in range(n)]
+    if n <= 20:
+        return [matplotlib.colormaps["tab20"](i) for i in range(n)]
+    return [matplotlib.colormaps["turbo"](x) for x in np.linspace(0.0, 1.0, n)]
 
 
 def _finish(ax: plt.Axes, t: Tables, t_max: float) -> None:
@@ -114,8 +128,8 @@ def _crown_lines(t: Tables, name: str, title: str, ylabel: str, h_list: list[flo
                  columns: list[tuple[str, str]], t_max: float,
                  transform: Callable[[pd.DataFrame, str], np.ndarray] | None = None,
                  every: bool = False):
-    fig, ax = _axes(title, ylabel)
-    drawn = 0
+    fig, ax = _axes(title, ylabel, t.name)
+    curves = []
     for h in h_list:
         rows = t.crown(h)
         if rows is None:
@@ -126,9 +140,11 @@ def _crown_lines(t: Tables, name: str, title: str, ylabel: str, h_list: list[flo
                 log.warning("column %s missing: curve skipped", col)
                 continue
             y = transform(rows, col) if transform else rows[col].to_numpy()
-            ax.plot(rows["time"], y, lw=1.0,
-                    label=f"{label}, h = {h:g} Rm" if len(h_list) > 1 else label)
-            drawn += 1
+            curves.append((rows["time"], y, f"{label}, h = {h:g} Rm" if len(h_list) > 1 else label))
+    # one colour per curve: 12 crowns must not share the 10 colours of the default cycle
+    for (x, y, label), colour in zip(curves, distinct_colours(len(curves))):
+        ax.plot(x, y, lw=1.0, color=colour, label=label)
+    drawn = len(curves)
     if drawn == 0 and not every:
         plt.close(fig)
         log.warning("figure %s: nothing to draw, skipped", name)
@@ -197,7 +213,7 @@ def _percent(rows: pd.DataFrame, col: str) -> np.ndarray:
 def _budget(t: Tables) -> plt.Figure:
     """Stacked energy terms vs time; their sum is e_input + e_spring_source - ep_gravity."""
     d = t.sample.sort_values("time")
-    fig, ax = _axes("Energy budget (whole sample)", "energy (J)")
+    fig, ax = _axes("Energy budget (whole sample)" + _outcome_text(t.summary), "energy (J)", t.name)
     terms = [("ek_projectile", "E_k projectile"), ("ek_material", "E_k material"),
              ("es", "E_s (contacts + walls)"), ("w_friction", "W friction")]
     ax.stackplot(d["time"], *[d[c].to_numpy() for c, _ in terms],
@@ -209,3 +225,17 @@ def _budget(t: Tables) -> plt.Figure:
                 label="E_input + S (tangential spring source)")
     ax.legend(fontsize=8, loc="center right")
     return fig
+
+
+def _outcome_text(summary: dict) -> str:
+    """The projectile's outcome for a title: its class, and restitution for a rebound."""
+    outcome = (summary.get("projectile") or {}).get("outcome") or {}
+    kind = outcome.get("class")
+    if not kind:
+        return ""
+    if kind == "rebound" and outcome.get("restitution_normal") is not None:
+        return (f"\nprojectile: rebound at {1e3 * outcome['rebound_time']:.1f} ms, normal restitution "
+                f"{outcome['restitution_normal']:.3f}")
+    if kind == "deflection" and outcome.get("deflection_deg") is not None:
+        return f"\nprojectile: deflected by {outcome['deflection_deg']:.0f} deg (no rebound)"
+    return f"\nprojectile: {kind}"
