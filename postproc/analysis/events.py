@@ -42,6 +42,15 @@ from postproc.state import FrameState
 EVENT_NAMES = ("openings", "creations", "weak_to_strong", "strong_to_weak")
 
 
+def _present(values: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:
+    """Shape of ``values``, bool: the value is one of ``sorted_keys`` (sorted, unique); a binary
+    search per value, cheaper per frame than :func:`numpy.isin`'s sort of both."""
+    pos = np.searchsorted(sorted_keys, values)
+    hit = pos < sorted_keys.size
+    hit[hit] = sorted_keys[pos[hit]] == values[hit]
+    return hit
+
+
 def count_events(prev_keys: np.ndarray, prev_strong: np.ndarray, prev_crown: np.ndarray,
                  keys: np.ndarray, strong: np.ndarray, crown: np.ndarray, n_crowns: int
                  ) -> dict[str, np.ndarray]:
@@ -120,7 +129,7 @@ class Events(AnalysisBase):
         self._cum = {k: np.zeros(n) for k in EVENT_NAMES}
         self._tot = {k: 0.0 for k in EVENT_NAMES}
         self._rm = float(context.params.get("RM", 1.0))
-        self._pend_keys = np.empty(0, np.int64)  # sorted keys of the pending raw openings
+        self._pend_keys = np.empty(0, np.int64)  # keys of the pending raw openings
         self._pend_crown = np.empty(0, np.int64)
         for k in ("openings_real", "openings_closed"):
             self._cum[k] = np.zeros(n)
@@ -151,21 +160,20 @@ class Events(AnalysisBase):
         """Add this transition's raw openings to the pending ones, then resolve the pending:
         back in the list (closed), or gap above the tolerance (real)."""
         prev_keys, _, prev_crown = self._prev
-        opened = ~np.isin(prev_keys, keys, assume_unique=True)
+        opened = ~_present(prev_keys, keys)
         pk = np.concatenate([self._pend_keys, prev_keys[opened]])
         pc = np.concatenate([self._pend_crown, prev_crown[opened]])
         if pk.size == 0:
             return
         n = s.crowns.n
-        closed = np.isin(pk, keys)
+        closed = _present(pk, keys)
         gap = self._gap(s, pk)
         real = ~closed & (gap > s.settings.opening_gap_rm * self._rm)
         for name, mask in (("openings_closed", closed), ("openings_real", real)):
             self._cum[name] = self._cum[name] + crown_sum(pc[mask], None, n)
             self._tot[name] += float(mask.sum())
         keep = ~closed & ~real
-        order = np.argsort(pk[keep], kind="stable")
-        self._pend_keys, self._pend_crown = pk[keep][order], pc[keep][order]
+        self._pend_keys, self._pend_crown = pk[keep], pc[keep]  # any order: looked up in keys
 
     @staticmethod
     def _gap(s: FrameState, pair_keys: np.ndarray) -> np.ndarray:
