@@ -71,6 +71,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tmp", type=Path, default=None, help="scratch folder (default: system temp)")
     p.add_argument("--only", default="p2,p3,p1,p4,p5,p6", help="sections to run (comma-separated)")
     p.add_argument("--live-t-end", type=float, default=None, help="P6 end time (3.0 s; quick 0.2)")
+    p.add_argument("--live-repeats", type=int, default=None, help="P6 repeats (2; quick 1)")
     p.add_argument("--big-gb", type=float, default=None, help="P3 synthetic size (10; quick 1)")
     p.add_argument("--tiles", type=int, default=8, help="paper copies per synthetic frame (8)")
     p.add_argument("--deposit", type=Path, default=PAPER_DEPOSIT,
@@ -126,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
             res["p5_sweep"] = bench_sweep(tmp_root, t_end, 2 if quick else 4)
         if "p6" in needs_deposit:
             live_t_end = args.live_t_end or (0.2 if quick else 3.0)
-            res["p6_live"] = bench_live(tmp_root, live_t_end, 1 if quick else 2,
+            res["p6_live"] = bench_live(tmp_root, live_t_end, args.live_repeats or (1 if quick else 2),
                                         (live_t_end / 4, live_t_end))
     finally:
         shutil.rmtree(tmp_root, ignore_errors=True)
