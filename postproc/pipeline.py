@@ -10,6 +10,7 @@ for the impact point, which the crowns of every frame need).
 from __future__ import annotations
 
 import logging
+import uuid
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
@@ -130,7 +131,9 @@ def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Pat
     """Assemble the concluded analyses' tables, refuse an unstable run, write the tables and
     ``summary.json`` (last). ``steps``: the snapshot steps, one per recorded row."""
     settings = resolve_settings(run)
-    meta: dict[str, Any] = {"crown_width_rm": run.crown_width_rm,
+    # one id for the tables and summary.json of this pass: a reader can tell tables of two
+    # passes apart (a pass killed between two renames over older tables)
+    meta: dict[str, Any] = {"generation": uuid.uuid4().hex, "crown_width_rm": run.crown_width_rm,
                             "analysis_settings": settings.public(),
                             "analyses": [a.name for a in analyses],
                             "resumed": int(run.params.get("RESUME", 0)) == 1, **(extra or {})}

@@ -53,6 +53,7 @@ class Tables:
         self.rm = self.width / float(run.get("crown_width_rm", 6.0))
         summary_path = tables_dir / SUMMARY
         self.summary = json.loads(summary_path.read_text()) if summary_path.is_file() else {}
+        check_generation(tables_dir, self.summary)
         self.t_end = float(self.sample["time"].max())
         self.t_short = min(self.t_end, SHORT_TIME)
         # the run each figure names: its scene (live runs record it), else its folder
@@ -77,6 +78,21 @@ class Tables:
         ks = sorted(self.crowns["crown"].unique())
         return [k * self.width / self.rm for k in ks
                 if self.crowns.loc[self.crowns["crown"] == k, "n_particles"].max() > 0]
+
+
+def check_generation(tables_dir: Path, summary: dict) -> None:
+    """Refuse tables of two passes: every table must carry summary.json's generation id (a pass
+    writes its tables, then summary.json last; a pass killed in between leaves a mix)."""
+    want = (summary.get("run") or {}).get("generation")
+    if want is None:
+        return  # tables written before generation ids existed
+    for path in sorted(Path(tables_dir).glob("*.parquet")):
+        meta = pq.read_schema(path).metadata or {}
+        got = json.loads(meta.get(b"postproc.run", b"{}")).get("generation")
+        if got != want:
+            raise ValueError(f"{path}: written by another pass of `postproc analyse` than "
+                             f"{Path(tables_dir) / SUMMARY} (generation {got} != {want}): "
+                             "analyse the run again")
 
 
 def _save(fig: plt.Figure, out_dir: Path, name: str) -> list[Path]:

@@ -45,3 +45,21 @@ def test_the_energy_figure_says_how_the_projectile_left(tmp_path):
     fig = _budget(_tables(tmp_path))
     title = fig.axes[0].get_title()
     assert "rebound at 63.8 ms, normal restitution 0.037" in title
+
+
+def test_tables_of_two_passes_are_refused(tmp_path):
+    import pytest
+
+    _tables(tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary["run"] = {"generation": "b" * 32}  # the summary of a later pass
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    meta = {"crown_width": 1.8, "crown_width_rm": 6.0, "generation": "b" * 32}
+    crowns = tables.read_table(tmp_path / "crowns.parquet")
+    tables.write_parquet(crowns, tmp_path / "crowns.parquet", "crowns", meta)
+    # sample.parquet is still the earlier pass's (no or another generation)
+    with pytest.raises(ValueError, match=r"sample.parquet: written by another pass"):
+        Tables(tmp_path)
+    sample = tables.read_table(tmp_path / "sample.parquet")
+    tables.write_parquet(sample, tmp_path / "sample.parquet", "sample", meta)
+    assert Tables(tmp_path).summary["run"]["generation"] == "b" * 32  # all of one pass: accepted
