@@ -21,6 +21,7 @@ import itertools
 import json
 import math
 import re
+import shutil
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -289,6 +290,22 @@ def flight_time(scene: dict[str, Any]) -> float:
     if g > 0:
         return (-v + math.sqrt(v * v + 2.0 * g * gap)) / g
     return gap / v if v > 0 else math.inf
+
+
+def check_free_space(scenes: list[dict[str, Any]], folder: Path, source: str) -> float:
+    """Refuse runs whose estimated dumps (:func:`estimate_run`) exceed the free space of the
+    file system of ``folder`` (LIGGGHTS ignores write errors: a full disk would only show as
+    truncated dumps). Returns the bytes needed."""
+    need = sum(estimate_run(scene)["dump_bytes"] for scene in scenes)
+    where = Path(folder).resolve()
+    while not where.exists():
+        where = where.parent
+    free = shutil.disk_usage(where).free
+    if need > free:
+        raise SceneError(f"{source}: the runs to do need about {need / 1e9:.3g} GB of dumps, "
+                         f"{where} has {free / 1e9:.3g} GB free: free space, or lower "
+                         "numerics.t_end / raise numerics.dump_every")
+    return need
 
 
 def estimate_run(scene: dict[str, Any]) -> dict[str, float]:

@@ -213,3 +213,20 @@ def test_an_os_error_is_one_line_naming_the_path(tmp_path: Path, capsys) -> None
     assert main(["provenance", str(run)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and str(run / "params.txt") in err and "Traceback" not in err
+
+
+def test_runs_that_would_fill_the_disk_are_refused_before_they_start(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    from postproc.scene import check_free_space, estimate_run, load_scene
+
+    demo = load_scene(Path(__file__).resolve().parents[2] / "workflows" / "scenes" / "demo.yaml")
+    need = estimate_run(demo)["dump_bytes"]
+    assert need > 0  # the demo writes dumps for VTK
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10 * need, 9 * need, need / 2))
+    with pytest.raises(SceneError, match=r"^free space: the runs to do need about .* GB of dumps, .* GB free"):
+        check_free_space([demo], tmp_path / "results", "free space")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10 * need, 0, 3 * need))
+    assert check_free_space([demo, demo], tmp_path / "results", "free space") == 2 * need

@@ -19,6 +19,7 @@ from postproc.liggghts import prefix_shell
 from postproc.plotting import FIGURES
 from postproc.scene import (
     SceneError,
+    check_free_space,
     deposit_key,
     deposit_vars,
     expand_runs,
@@ -87,6 +88,15 @@ def names_pattern(names):
 
 
 RUNS, DEPOSITS, DEPOSIT_OF = _load_runs(config)
+try:  # the runs not yet done must fit on the disk (LIGGGHTS does not report a full disk)
+    check_free_space(
+        [r.scene for r in RUNS.values() if not Path(f"results/{r.run_id}/impact/run.json").is_file()],
+        Path("results"),
+        "free space",
+    )
+except SceneError as exc:
+    sys.stderr.write(f"Error in the workflow input: {exc}\n")
+    sys.exit(1)
 RANKS = int(config.get("ranks", 1))
 RUN_PATTERN = names_pattern(RUNS)
 DEP_PATTERN = names_pattern(DEPOSITS)
