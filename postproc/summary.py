@@ -155,10 +155,11 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
                        ) -> dict[str, Any]:
     """Classify the projectile's outcome from its table (rows at the snapshot frames).
 
-    * ``rebound``: at some frame after the impact it touches nothing, moves up (vy > 0) within
-      :data:`REBOUND_MAX_ANGLE` of the vertical (|vx| < tan(45 deg) vy) and its lowest point is
-      above the surface level at the impact point (``impact.y``): it leaves upward through the
-      surface. ``restitution_normal`` = -vy_out / vy_in and ``restitution_energy`` = ek_out /
+    * ``rebound``: at its first exit from contact after the impact (the first contact-free
+      frame after the first contact) it moves up (vy > 0) within :data:`REBOUND_MAX_ANGLE` of
+      the vertical (|vx| < tan(45 deg) vy) and its lowest point is above the surface level at
+      the impact point (``impact.y``): it leaves upward through the surface. A projectile
+      sent sideways that bounces up later is a deflection. ``restitution_normal`` = -vy_out / vy_in and ``restitution_energy`` = ek_out /
       ek_in at that frame, reported for a rebound only.
     * ``burial``: no rebound and, at the last frame, the projectile's centre is below the
       surface level (more than half of it under the surface).
@@ -178,8 +179,9 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
     i_in = int(before[-1]) if before.size else 0
     out: dict[str, Any] = {"class": None, "restitution_normal": None, "restitution_energy": None,
                            "rebound_time": None, "deflection_deg": None, "exit_angle_deg": None,
-                           "criterion": f"rebound: contact-free, vy > 0 within {REBOUND_MAX_ANGLE:g} deg "
-                                        "of the vertical, lowest point above the impact level; "
+                           "criterion": f"rebound: at the first exit from contact, vy > 0 within "
+                                        f"{REBOUND_MAX_ANGLE:g} deg of the vertical, lowest point "
+                                        "above the impact level; "
                                         "burial: centre below the impact level at the end; "
                                         "else deflection"}
     n_c = pdf["n_contacts"].to_numpy()
@@ -187,7 +189,7 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
     free = n_c == 0 if known else np.zeros(len(pdf), bool)
     start = impact_step if impact_step is not None else steps[0]
     after = steps > start
-    touched = np.flatnonzero(after & ~free)
+    touched = np.flatnonzero((steps >= start) & ~free)  # the first contact: from the impact frame on
     if touched.size:
         leave = np.flatnonzero(after & free & (steps > steps[touched[0]]))
     else:
@@ -202,7 +204,10 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
     y_low = pdf["y_low"].to_numpy(float)
     up = (after & free & (vy > 0) & (np.abs(vx) < np.tan(np.radians(REBOUND_MAX_ANGLE)) * vy)
           & (y_low > impact.y))
+    # judged at the first exit from contact only: a projectile sent sideways that bounces up
+    # later (rolling over the surface, hitting it again) was deflected, not rebounded
     cand = np.flatnonzero(up)
+    cand = cand[:1] if leave.size and cand.size and cand[0] == leave[0] else cand[:0]
     if cand.size:
         j = int(cand[0])
         out["class"] = "rebound"

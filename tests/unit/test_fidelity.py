@@ -244,6 +244,16 @@ def test_outcome_deflection_sideways_has_no_restitution():
     assert out["deflection_deg"] == pytest.approx(np.degrees(np.arccos(-1 / np.sqrt(26))))
 
 
+def test_a_sideways_exit_that_bounces_later_is_a_deflection():
+    # first exit at step 2 sideways (5, 1), 78.7 deg from the vertical; at step 4 it bounces
+    # straight up (0, 2) off the surface, far from the impact: still a deflection, no restitution
+    out = projectile_outcome(_pdf([(0, 0.0, -10.0, 0, 1.6), (1, 0.0, -1.0, 1, 1.4),
+                                   (2, 5.0, 1.0, 0, 1.6), (3, 4.0, -1.0, 1, 1.5),
+                                   (4, 0.0, 2.0, 0, 1.7)]), IMPACT, 1)
+    assert out["class"] == "deflection" and out["restitution_normal"] is None
+    assert out["exit_angle_deg"] == pytest.approx(np.degrees(np.arctan2(5.0, 1.0)))
+
+
 def test_outcome_burial():
     # always in contact after the impact, the centre ends at 0.7 < 1.0
     out = projectile_outcome(_pdf([(0, 0.0, -10.0, 0, 1.6), (1, 0.0, -1.0, 1, 1.0),
