@@ -159,8 +159,9 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
       frame after the first contact) it moves up (vy > 0) within :data:`REBOUND_MAX_ANGLE` of
       the vertical (|vx| < tan(45 deg) vy) and its lowest point is above the surface level at
       the impact point (``impact.y``): it leaves upward through the surface. A projectile
-      sent sideways that bounces up later is a deflection. ``restitution_normal`` = -vy_out / vy_in and ``restitution_energy`` = ek_out /
-      ek_in at that frame, reported for a rebound only.
+      sent sideways that bounces up later is a deflection. ``restitution_normal`` =
+      -vy_out / vy_in and ``restitution_energy`` = ek_out / ek_in at that frame, reported for
+      a rebound only.
     * ``burial``: no rebound and, at the last frame, the projectile's centre is below the
       surface level (more than half of it under the surface).
     * ``deflection``: any other outcome (it is sent sideways or rolls on the surface).
