@@ -21,6 +21,7 @@ PROJECTILE = "projectile.txt"
 FINAL = "final.dump"
 DEPOSIT_RESTART = "deposit.restart"
 CHECKPOINT_GLOB = "checkpoint.*.restart"
+RESUME_KEY = "resume.key"  #: fingerprint of the attempt a checkpoint belongs to (postproc checkpoint)
 CHECKPOINT_RE = re.compile(r"^checkpoint\.(\d+)\.restart$")
 
 #: Tables folder.

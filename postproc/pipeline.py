@@ -9,8 +9,9 @@ for the impact point, which the crowns of every frame need).
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
-import uuid
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
@@ -131,9 +132,12 @@ def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Pat
     """Assemble the concluded analyses' tables, refuse an unstable run, write the tables and
     ``summary.json`` (last). ``steps``: the snapshot steps, one per recorded row."""
     settings = resolve_settings(run)
-    # one id for the tables and summary.json of this pass: a reader can tell tables of two
-    # passes apart (a pass killed between two renames over older tables)
-    meta: dict[str, Any] = {"generation": uuid.uuid4().hex, "crown_width_rm": run.crown_width_rm,
+    # one id for the tables and summary.json of this pass, from everything they depend on (the
+    # run, the analyses and settings, the code): a reader can tell tables of two different
+    # passes apart (a pass killed between two renames over older tables), while two passes of
+    # the same inputs give the same, byte-identical files
+    meta: dict[str, Any] = {"generation": _generation(run, analyses, settings.public(), extra),
+                            "crown_width_rm": run.crown_width_rm,
                             "analysis_settings": settings.public(),
                             "analyses": [a.name for a in analyses],
                             "resumed": int(run.params.get("RESUME", 0)) == 1, **(extra or {})}
@@ -154,6 +158,19 @@ def write_tables(run: Run, steps, analyses: Sequence[AnalysisBase], out_dir: Pat
     written["summary"] = Path(out_dir) / SUMMARY
     tables.write_json(summary, written["summary"])
     return written
+
+
+def _generation(run: Run, analyses: Sequence[AnalysisBase], settings: dict[str, Any],
+                extra: dict[str, Any] | None) -> str:
+    """Id of one pass's outputs: a hash of what they depend on (the run's record, the analyses,
+    their settings, the crown width, the package version and the checkout's revision)."""
+    from postproc import __version__
+    from postproc.io.runinfo import git_revision
+
+    key = {"run": run.info, "analyses": [a.name for a in analyses], "settings": settings,
+           "crown_width_rm": run.crown_width_rm, "extra": extra or {}, "version": __version__,
+           "git": git_revision()}
+    return hashlib.sha256(json.dumps(key, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
 def _projectile_only(run: Run, out_dir: Path, meta: dict[str, Any]) -> dict[str, Path]:

@@ -25,13 +25,13 @@ from pathlib import Path
 from typing import Sequence
 
 from postproc.io.dump import find_markers
-from postproc.layout import CONTACTS, FINAL, PARTICLES, PROJECTILE, RUN_JSON, RunFolder
+from postproc.layout import CONTACTS, FINAL, PARTICLES, PROJECTILE, RESUME_KEY, RUN_JSON, RunFolder
 
 log = logging.getLogger(__name__)
 
 DUMPS = (PARTICLES, CONTACTS)
 OUTPUTS = (*DUMPS, PROJECTILE, FINAL, RUN_JSON)
-KEY_FILE = "resume.key"
+KEY_FILE = RESUME_KEY
 LIVE_STATE_GLOB = "live_state.*.pkl"  #: analysis states of a live run (postproc.live)
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from postproc.io.atomic import atomic_write_text
-from postproc.layout import CONTACTS, DECK_LOG, PARAMS, PARTICLES, PROJECTILE, RULE_LOG, RUN_JSON
+from postproc.layout import CONTACTS, DECK_LOG, PARAMS, PARTICLES, PROJECTILE, RESUME_KEY, RULE_LOG, RUN_JSON
 
 log = logging.getLogger(__name__)
 
@@ -248,6 +248,9 @@ def write_run_json(run_dir: Path, scene: dict[str, Any] | None = None,
     params, effects = relative_paths(run_dir, params, units, effects)
     if check_finished:
         require_finished(run_dir, str(params.get("PHASE", "")))
+    # a finished run is never resumed: without its key, a later attempt in this folder (a forced
+    # rerun, whose run.json Snakemake removes first) starts afresh instead of from a checkpoint
+    (run_dir / RESUME_KEY).unlink(missing_ok=True)
     info: dict[str, Any] = {
         "phase": params.get("PHASE"),
         "dt": params.get("dt"),

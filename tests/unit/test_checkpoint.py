@@ -101,3 +101,21 @@ def test_an_edited_deck_is_never_resumed(tmp_path):
     deck.write_text("run 200\n")  # the deck that runs now is not the one that wrote the checkpoint
     assert prepare_run_dir(run, restart, "-var V 20", [deck]) == ["-var", "DEPOSIT", str(restart)]
     assert checkpoints(run) == {}
+
+
+def test_a_finished_run_is_not_resumed_by_a_forced_rerun(tmp_path):
+    """After run.json (provenance removes the resume key), the checkpoints of a finished run are
+    never resumed: a rerun whose run.json Snakemake removed starts afresh."""
+    from postproc.io.runinfo import RESUME_KEY
+
+    run, restart = tmp_path / "run", tmp_path / "deposit.restart"
+    deck = tmp_path / "impact.lig"
+    deck.write_text("run 100\n")
+    prepare_run_dir(run, restart, "-var V 20", [deck])
+    for name in ("particles.dump", "contacts.dump"):
+        (run / name).write_text("".join(frame_text(s, [ROW]) for s in (0, 100, 200, 300)))
+    (run / "projectile.txt").write_text(PRINT)
+    (run / "checkpoint.100.restart").write_text("")
+    (run / RESUME_KEY).unlink()  # what write_run_json does once the run has finished
+    assert prepare_run_dir(run, restart, "-var V 20", [deck]) == ["-var", "DEPOSIT", str(restart)]
+    assert checkpoints(run) == {}
