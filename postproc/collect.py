@@ -20,6 +20,7 @@ from typing import Any
 import pandas as pd
 
 from postproc.io.atomic import atomic_write_text
+from postproc.io.runinfo import typed_value
 
 #: columns taken from summary.json, name -> (path in the JSON, unit)
 SUMMARY_COLUMNS: dict[str, tuple[tuple[str, ...], str]] = {
@@ -48,18 +49,11 @@ def _get(data: dict[str, Any], path: tuple[str, ...]) -> Any:
     return data
 
 
-def _number(text: str) -> Any:
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
 
 
 def partitions(run_id: str) -> dict[str, Any]:
     """Swept keys of a run id or path: its ``key=value`` folders, in order, values as numbers."""
-    return {m.group(1): _number(m.group(2)) for part in Path(run_id).parts
+    return {m.group(1): typed_value(m.group(2)) for part in Path(run_id).parts
             if (m := PARTITION.fullmatch(part))}
 
 

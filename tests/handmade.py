@@ -95,3 +95,23 @@ FRAMES = [
     (particles(1, X, radius=0.625), contacts(1, [(2, 1, 1, 0, 0.25), (2, 3, -9, 0, 0.25), (4, 5, 2, 0, 0.25)])),
     (particles(2, X + 1.0, radius=0.625), contacts(2, [(1, 2, 6, 0, 0.25), (4, 5, -2, 0, 0.25)])),
 ]
+
+
+def bits(a: np.ndarray) -> np.ndarray:
+    """The float64 values' bit patterns (int64): equal bits, equal numbers, NaN included."""
+    return np.ascontiguousarray(a).view(np.int64)
+
+
+def assert_parsers_agree(path: Path, columns) -> None:
+    """The compiled and the pandas parsers give the same frames of ``path``, bit for bit."""
+    from postproc.io.dump import DumpReader
+
+    def frames(parser):
+        reader = DumpReader(path, columns, parser=parser)
+        return [reader.read(k) for k in range(len(reader))]
+
+    fast, slow = frames("fast"), frames("pandas")
+    assert len(fast) == len(slow)
+    for a, b in zip(fast, slow):
+        assert a.step == b.step and a.data.shape == b.data.shape
+        np.testing.assert_array_equal(bits(a.data), bits(b.data))

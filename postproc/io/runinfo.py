@@ -31,7 +31,7 @@ class RunInfoError(RuntimeError):
     """A run folder lacks what provenance needs."""
 
 
-def _typed(text: str) -> Any:
+def typed_value(text: str) -> Any:
     """Return ``text`` as int or float when it is one, else the string."""
     for kind in (int, float):
         try:
@@ -60,7 +60,7 @@ def parse_params(path: Path) -> tuple[dict[str, Any], dict[str, str], list[str]]
         match = _PARAM.match(line)
         if match:
             name, value, unit = match.groups()
-            params[name] = _typed(value)
+            params[name] = typed_value(value)
             units[name] = unit
         elif line.startswith("EFFECT "):
             effects.append(line[len("EFFECT "):].strip())

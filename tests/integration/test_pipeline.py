@@ -13,8 +13,9 @@ import pandas as pd
 import pytest
 
 from conftest import REPO
+from handmade import assert_parsers_agree
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
-from postproc.io.dump import DumpReader, fast_parser_available
+from postproc.io.dump import fast_parser_available
 from postproc.pipeline import analyse
 from postproc.settings import configure
 
@@ -161,23 +162,6 @@ needs_fast = pytest.mark.skipif(not fast_parser_available(),
                                 reason="compiled parser not built (pip install -e .)")
 
 
-def _bits(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a).view(np.int64)
-
-
-def _frames(path, columns, parser):
-    reader = DumpReader(path, columns, parser=parser)
-    return [reader.read(k) for k in range(len(reader))]
-
-
-def _assert_same(path, columns):
-    fast, slow = _frames(path, columns, "fast"), _frames(path, columns, "pandas")
-    assert len(fast) == len(slow)
-    for a, b in zip(fast, slow):
-        assert a.step == b.step and a.data.shape == b.data.shape
-        np.testing.assert_array_equal(_bits(a.data), _bits(b.data))
-
-
 def _tables(run, out, parser, monkeypatch):
     from postproc.pipeline import analyse
 
@@ -192,8 +176,8 @@ def _tables(run, out, parser, monkeypatch):
 def test_real_run_tables_identical(impacts_12x8, tmp_path, monkeypatch):
     """Every table of real impacts is the same with both parsers (dumps and projectile log)."""
     for name, run in impacts_12x8.items():
-        _assert_same(run / "particles.dump", PARTICLE_COLUMNS)
-        _assert_same(run / "contacts.dump", CONTACT_COLUMNS)
+        assert_parsers_agree(run / "particles.dump", PARTICLE_COLUMNS)
+        assert_parsers_agree(run / "contacts.dump", CONTACT_COLUMNS)
         fast, sfast = _tables(run, tmp_path / f"{name}_fast", "fast", monkeypatch)
         slow, sslow = _tables(run, tmp_path / f"{name}_pandas", "pandas", monkeypatch)
         assert fast.keys() == slow.keys() and {"crowns", "sample", "projectile"} <= fast.keys()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from handmade import _fmt, frame_text, write_dump
+from handmade import _fmt, assert_parsers_agree, bits, frame_text, write_dump
 from postproc.frames import ParticleFrame
 from postproc.io import dump
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
@@ -96,23 +96,6 @@ needs_fast = pytest.mark.skipif(not fast_parser_available(),
                                 reason="compiled parser not built (pip install -e .)")
 
 
-def _bits(a: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(a).view(np.int64)
-
-
-def _frames(path, columns, parser):
-    reader = DumpReader(path, columns, parser=parser)
-    return [reader.read(k) for k in range(len(reader))]
-
-
-def _assert_same(path, columns):
-    fast, slow = _frames(path, columns, "fast"), _frames(path, columns, "pandas")
-    assert len(fast) == len(slow)
-    for a, b in zip(fast, slow):
-        assert a.step == b.step and a.data.shape == b.data.shape
-        np.testing.assert_array_equal(_bits(a.data), _bits(b.data))
-
-
 TRICKY = [
     [1, 2, 0.5, 1.0, -0.0, 0.0, 1e-300, 1e300, 5e-324, 2.2250738585072014e-308, 123456789.0],
     [3, 1, 0.302859858, 308.36113, 0.30280532, 0.3028300373, -15927.4, 6.7059e-05, 1.52564e-05,
@@ -140,9 +123,9 @@ def test_random_numbers_are_correctly_rounded(tmp_path, fmt):
     path.write_text(text)
     got = DumpReader(path, PARTICLE_COLUMNS, parser="fast").read(0).data
     want = np.array([[float(t) for t in line.split()] for line in lines])
-    np.testing.assert_array_equal(_bits(got), _bits(want))
+    np.testing.assert_array_equal(bits(got), bits(want))
     if fmt in ("%g", "%.9g", "%.10g"):  # the dumps' formats: pandas agrees too
-        _assert_same(path, PARTICLE_COLUMNS)
+        assert_parsers_agree(path, PARTICLE_COLUMNS)
 
 
 @needs_fast
@@ -152,24 +135,24 @@ def test_tricky_values_and_layout(tmp_path):
     text = "".join(frame_text(s, TRICKY, kind="atoms") for s in (0, 10))
     text = text.replace("\n5 2 ", "\n\n5 2 ").replace(" \n3 1", " \r\n3 1")
     path.write_text(text)
-    _assert_same(path, PARTICLE_COLUMNS)
+    assert_parsers_agree(path, PARTICLE_COLUMNS)
     data = DumpReader(path, PARTICLE_COLUMNS, parser="fast").read(1).data
     want = np.array([[float(t) for t in _fmt(row).split()] for row in TRICKY])
-    np.testing.assert_array_equal(_bits(data), _bits(want))
+    np.testing.assert_array_equal(bits(data), bits(want))
     # extra trailing fields are ignored by both parsers (usecols)
     path2 = tmp_path / "c.dump"
     rows = [[1, 2, 1.5, -2.5, 0, 0, 0, 0, 1e-4], [2, 3, -1e3, 7, 0, 1e-7, -1e-7, 0, 2e-4]]
     path2.write_text(frame_text(5, [], kind="entries", count=2)
                      + "".join(_fmt(r) + " 99 \n" for r in rows))
-    _assert_same(path2, CONTACT_COLUMNS)
+    assert_parsers_agree(path2, CONTACT_COLUMNS)
     # signs and short forms, written by hand
     path3 = tmp_path / "c3.dump"
     odd = "1 2 -0 -0.0 +1.5 1. .5 -.25 1E3 \n2 3 0e0 -0e-5 00012 0.000 1e-5 -1E+2 2.5e0 \n"
     path3.write_text(frame_text(0, [], kind="entries", count=2) + odd)
-    _assert_same(path3, CONTACT_COLUMNS)
+    assert_parsers_agree(path3, CONTACT_COLUMNS)
     got = DumpReader(path3, CONTACT_COLUMNS, parser="fast").read(0).data
     want3 = np.array([[float(t) for t in line.split()] for line in odd.strip().split("\n")])
-    np.testing.assert_array_equal(_bits(got), _bits(want3))
+    np.testing.assert_array_equal(bits(got), bits(want3))
 
 
 @needs_fast
