@@ -117,7 +117,7 @@ def write_report(res: dict[str, Any], out_dir: Path) -> None:
     if p1:
         L += ["## P1 pipeline overhead", "",
               f"{p1.get('scene', 'paper').capitalize()} impact from "
-              f"{p1.get('deposit', 'results/paper/deposit/deposit.restart')}, T_END {p1['t_end']} s "
+              f"{p1.get('deposit', 'the paper deposit')}, T_END {p1['t_end']} s "
               "(instead of 3 s, to keep the benchmark short), DUMP_EVERY 100, one rank; "
               "configurations interleaved per repeat.", "",
               "| configuration | wall | vs dump-free |", "|---|---|---|"]

@@ -19,7 +19,6 @@ PARTICLES = "particles.dump"
 CONTACTS = "contacts.dump"
 PROJECTILE = "projectile.txt"
 FINAL = "final.dump"
-DEPOSIT_RESTART = "deposit.restart"
 CHECKPOINT_GLOB = "checkpoint.*.restart"
 RESUME_KEY = "resume.key"  #: fingerprint of the attempt a checkpoint belongs to (postproc checkpoint)
 CHECKPOINT_RE = re.compile(r"^checkpoint\.(\d+)\.restart$")
@@ -28,11 +27,6 @@ CHECKPOINT_RE = re.compile(r"^checkpoint\.(\d+)\.restart$")
 TABLE_FILES = {"crowns": "crowns.parquet", "sample": "sample.parquet",
                "projectile": "projectile.parquet"}
 SUMMARY = "summary.json"
-
-
-def checkpoint_name(step: int) -> str:
-    """File name of the checkpoint restart at ``step``."""
-    return f"checkpoint.{int(step)}.restart"
 
 
 @dataclass(frozen=True)
@@ -63,10 +57,6 @@ class RunFolder:
         return self.root / DECK_LOG
 
     @property
-    def rule_log(self) -> Path:
-        return self.root / RULE_LOG
-
-    @property
     def particles(self) -> Path:
         return self.root / PARTICLES
 
@@ -82,10 +72,6 @@ class RunFolder:
     def final(self) -> Path:
         return self.root / FINAL
 
-    @property
-    def deposit_restart(self) -> Path:
-        return self.root / DEPOSIT_RESTART
-
     def checkpoints(self) -> dict[int, Path]:
         """Step -> checkpoint restart file, for every checkpoint present."""
         found: dict[int, Path] = {}
@@ -94,10 +80,6 @@ class RunFolder:
             if match:
                 found[int(match.group(1))] = path
         return dict(sorted(found.items()))
-
-    def dumps(self) -> list[Path]:
-        """Per-frame dumps of the run (particles, contacts), those present."""
-        return [p for p in (self.particles, self.contacts) if p.is_file()]
 
 
 def table_path(tables_dir: Path, table: str) -> Path:

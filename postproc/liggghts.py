@@ -80,11 +80,6 @@ def liggghts_argv(deck: str | Path, variables: Mapping[str, Any] | None = None, 
     return argv
 
 
-def liggghts_shell(deck: str | Path, variables: Mapping[str, Any] | None = None, **kwargs: Any) -> str:
-    """:func:`liggghts_argv` as one shell-quoted string."""
-    return shlex.join(liggghts_argv(deck, variables, **kwargs))
-
-
 def prefix_shell(ranks: int = 1) -> str:
     """The launcher part alone (``stdbuf ... [mpirun ...] liggghts -echo none -log none``)."""
     return shlex.join(liggghts_argv("X", ranks=ranks)[:-2])

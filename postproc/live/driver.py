@@ -52,7 +52,7 @@ def _deck_args(variables: Sequence[str]) -> dict[str, str]:
     items = list(variables)
     k = 0
     while k < len(items):
-        if items[k] == "-var" and k + 2 < len(items) + 1:
+        if items[k] == "-var" and k + 2 < len(items):
             out[items[k + 1]] = items[k + 2]
             k += 3
         else:

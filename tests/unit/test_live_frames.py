@@ -98,3 +98,13 @@ def test_the_ring_refuses_lost_atoms_and_too_many_contacts():
         ring.put(_raw(5, [1, 2]))
     with pytest.raises(LiveError, match="2 contact rows, more than the ring's 1"):
         ring.put(_raw(5, [1, 2, 3], contacts=[[1, 2] + [0] * 8] * 2))
+
+
+def test_deck_arguments_are_var_triples():
+    from postproc.live.driver import _deck_args
+
+    assert _deck_args(["-var", "OUT", "r", "-var", "V", "30"]) == {"OUT": "r", "V": "30"}
+    with pytest.raises(ValueError, match=r"-var NAME VALUE triples, got \['-var', 'V'\]"):
+        _deck_args(["-var", "OUT", "r", "-var", "V"])  # a value missing
+    with pytest.raises(ValueError, match=r"got \['V', '30'\]"):
+        _deck_args(["V", "30"])
