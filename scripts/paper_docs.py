@@ -23,6 +23,19 @@ def _fmt(value, spec: str = ".4g") -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def _front_line(summary: dict, old: dict) -> str:
+    """The front speed from the fits over crowns >= 1 (onsets and peaks, with their standard
+    errors); the old fit, crown 0 included (its maximum is the projectile's later collisions),
+    only when those are absent."""
+    on, pk = summary.get("front_onset") or {}, summary.get("front_peak") or {}
+    if on.get("speed") is None:
+        return f"- Front speed (fit of KE-peak time against crown distance): **{_fmt(old.get('speed'), '.0f')} m/s**."
+    return (f"- Front speed, fitted over crowns {on['crowns_used'][0]}-{on['crowns_used'][-1]} (>= "
+            f"{on['min_grains']} grains): **{on['speed']:.0f} +- {on['speed_stderr']:.0f} m/s** from the "
+            f"KE onsets (10 % of the peak), {pk['speed']:.0f} +- {pk['speed_stderr']:.0f} m/s from the KE "
+            "peaks (standard errors of the fits).")
+
+
 def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
     """Markdown of the headline numbers of one run."""
     p, e, f = summary["projectile"], summary["energy"], summary["front"]
@@ -47,7 +60,7 @@ def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
         "than 1 % of their final value" + (f"; in {len(late)} of {len(summary['crowns'])} crowns it is "
                                           f"within the last 10 % of the {t_run:.1f} s run, i.e. openings "
                                           "have not stopped yet" if late else "") + ".",
-        f"- Front speed (fit of KE-peak time against crown distance): **{_fmt(f.get('speed'), '.0f')} m/s**.",
+        _front_line(summary, f),
         f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, rebound at "
         f"{_fmt(p['rebound_time'] * 1e3, '.1f')} ms with v = ({_fmt(p['v_out'][0], '.3f')}, "
         f"{_fmt(p['v_out'][1], '.3f')}) m/s, normal restitution {_fmt(p['restitution_normal'], '.3f')}, "
