@@ -21,6 +21,7 @@ report: "workflows/report/workflow.rst"
 include: "workflows/rules/common.smk"
 include: "workflows/rules/simulate.smk"
 include: "workflows/rules/analyse.smk"
+include: "workflows/rules/ensemble.smk"
 include: "workflows/rules/accuracy.smk"
 include: "workflows/rules/vtk.smk"
 

@@ -7,6 +7,7 @@ analyse RUN_DIR         one pass over the dumps -> crowns/sample/projectile tabl
 figures TABLES_DIR      the paper's figures from the tables
 checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
 collect RUN_DIR... --out CSV   one table of runs' summaries, swept keys as columns
+ensemble TABLES_DIR... --out DIR   statistics over the realisations of an ensemble (+ figures)
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 live -- -var OUT DIR ... run the impact deck in-process, analyse every step -> tables + run.json
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
@@ -150,6 +151,18 @@ def _cmd_vtk(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_ensemble(args: argparse.Namespace) -> int:
+    from postproc.ensemble import ensemble
+    from postproc.ensemble_plots import make_ensemble_figures
+
+    summary = ensemble([Path(d) for d in args.tables_dirs], Path(args.out))
+    log.info("ensemble of %d realisations: %s", summary["n_realisations"], args.out)
+    if args.figures:
+        for path in make_ensemble_figures(Path(args.out), Path(args.figures)):
+            log.info("wrote %s", path)
+    return 0
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from postproc.render import render_run
 
@@ -257,6 +270,13 @@ def build_parser() -> argparse.ArgumentParser:
                           "from its tables/summary.json (or RUN_ID::SWEPT_JSON::SUMMARY_JSON)")
     col.add_argument("--out", required=True, help="CSV file")
     col.set_defaults(func=_cmd_collect)
+
+    ens = sub.add_parser("ensemble", help="statistics over an ensemble's realisations (tables, summary, figures)")
+    ens.add_argument("tables_dirs", nargs="+", metavar="TABLES_DIR",
+                     help="each realisation's tables folder (results/<run>/tables)")
+    ens.add_argument("--out", required=True, help="ensemble folder (results/SCENE/ensemble)")
+    ens.add_argument("--figures", help="also draw the figures (mean and 5-95 %% band) into this folder")
+    ens.set_defaults(func=_cmd_ensemble)
 
     val = sub.add_parser("validate", help="validate scene files and a workflow config")
     val.add_argument("scenes", nargs="*", help="scene names or YAML files (default: every scene of "

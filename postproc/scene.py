@@ -33,6 +33,16 @@ import yaml
 import postproc.analysis  # noqa: F401  (registers every analysis)
 from postproc.analysis.base import PRODUCTS, REGISTRY, analysis_needs
 from postproc.liggghts import format_value, var_args  # noqa: F401  (var_args: rules use it)
+from postproc.realisations import (
+    ENSEMBLE_DIR,
+    REALISATIONS_DIR,
+    ensemble_of,
+    is_ensemble,
+    offset_bounds,
+    realisations,
+    varies_seed,
+)
+from postproc.realisations import label as realisation_label
 
 #: Largest accepted dt as a fraction of the Rayleigh time. Explicit DEM with Hertz contacts is
 #: commonly run at 0.1-0.3 t_R; beyond ~0.5 the fastest contact mode is no longer resolved.
@@ -123,12 +133,19 @@ class Run:
         The scene with sweep values applied.
     swept : dict
         Dotted key -> value of the swept keys (empty for a base run).
+    realisation : int
+        k (1-based) of a realisation of an ensemble (:mod:`postproc.realisations`), else 0.
+    ensemble_id : str or None
+        Path below ``results/`` of the ensemble's statistics (``SCENE/ensemble`` or
+        ``SCENE/sweep/KEY=VALUE/.../ensemble``) for a realisation, else None.
     """
 
     run_id: str
     scene_name: str
     scene: dict[str, Any]
     swept: dict[str, Any] = field(default_factory=dict)
+    realisation: int = 0
+    ensemble_id: str | None = None
 
 
 def _error(source: str, key: str, value: Any, allowed: str) -> SceneError:
@@ -217,6 +234,7 @@ def check_semantics(scene: dict[str, Any], source: str) -> None:
             raise _error(source, f"sample.{key}", sample[key],
                          f"must be at least {MIN_SAMPLE_PROJECTILE_DIAMETERS:g} projectile diameters "
                          f"({MIN_SAMPLE_PROJECTILE_DIAMETERS * diameters:g} Rm)")
+    check_ensemble(scene, source)
     if abs(impact["x_offset_rm"]) > sample["length_rm"] / 2 - diameters:
         raise _error(source, "impact.x_offset_rm", impact["x_offset_rm"],
                      f"must keep the impact one projectile diameter inside the walls "
@@ -264,6 +282,24 @@ def check_semantics(scene: dict[str, Any], source: str) -> None:
         raise _error(source, "numerics.end_on_rebound", num["end_on_rebound"],
                      "needs the 'projectile' analysis: the run would end before anything it reports")
     check_meaning(scene, source)
+
+
+def check_ensemble(scene: dict[str, Any], source: str) -> None:
+    """The realisations' seeds exist and their impact points stay one projectile diameter
+    inside the walls."""
+    ens = ensemble_of(scene)
+    n = ens["realisations"]
+    if n > 1 and varies_seed(scene) and scene["sample"]["seed"] + n - 1 > MAX_SEED:
+        raise _error(source, "ensemble.realisations", n,
+                     f"needs seeds up to {scene['sample']['seed'] + n - 1}, above the largest, {MAX_SEED}")
+    if n < 2:
+        return
+    limit = scene["sample"]["length_rm"] / 2 - 2 * scene["impact"]["projectile_radius_rm"]
+    low, high = offset_bounds(scene)
+    if max(abs(low), abs(high)) > limit:
+        raise _error(source, "ensemble.x_span_rm", ens["x_span_rm"],
+                     f"puts impact points at {low:g} .. {high:g} Rm from the middle; they must stay one "
+                     f"projectile diameter inside the walls (|offset| <= {limit:g} Rm)")
 
 
 #: Initial gap between the projectile and the grain under it, Rm (decks/params/impact.lig GAP_RM).
@@ -493,7 +529,8 @@ def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> 
         base = load_scene(scene_dir / f"{name}.yaml")
         sweep = sweeps.get(name) or {}
         if not sweep:
-            runs.append(Run(name, name, base))
+            source = _display(scene_dir / f"{name}.yaml")
+            runs += _realisation_runs(Run(name, name, base), f"{REALISATIONS_DIR}/", source)
             continue
         keys = list(sweep)
         for values in itertools.product(*(sweep[k] for k in keys)):
@@ -505,8 +542,27 @@ def expand_runs(config: dict[str, Any], config_source: str, scene_dir: Path) -> 
             label = "/".join(f"{k.split('.')[-1]}={format_value(v)}" for k, v in zip(keys, values))
             validate_against_schema(scene, "scene", f"{source} ({label})")
             check_semantics(scene, f"{source} ({label})")
-            runs.append(Run(f"{name}/sweep/{label}", name, scene, dict(zip(keys, values))))
+            run = Run(f"{name}/sweep/{label}", name, scene, dict(zip(keys, values)))
+            runs += _realisation_runs(run, "", f"{source} ({label})")
     return runs
+
+
+def _realisation_runs(run: Run, folder: str, source: str) -> list[Run]:
+    """``run`` itself, or for an ensemble scene its realisations (:mod:`postproc.realisations`):
+    ``PARENT/{folder}r=NNN``, statistics in ``ENSEMBLE_PARENT/ensemble`` (for an un-swept scene
+    ``SCENE/realisations/r=NNN`` and ``SCENE/ensemble``; for a sweep ``.../KEY=VALUE/r=NNN`` and
+    ``.../KEY=VALUE/ensemble``). Each realisation is validated as a scene of its own."""
+    if not is_ensemble(run.scene):
+        return [run]
+    ensemble_id = f"{run.run_id}/{ENSEMBLE_DIR}"
+    out = []
+    for k, scene in realisations(run.scene):
+        tag = (f"{source} (realisation {k}: seed {scene['sample']['seed']}, "
+               f"x_offset_rm {scene['impact']['x_offset_rm']:g})")
+        check_semantics(scene, tag)
+        out.append(Run(f"{run.run_id}/{folder}{realisation_label(k)}", run.scene_name, scene, dict(run.swept), k,
+                       ensemble_id))
+    return out
 
 
 def seed_prime(index: int) -> int:

@@ -16,6 +16,7 @@ shell.prefix(f'export PATH="{Path(sys.executable).parent}:$PATH"; ')
 
 from postproc.analysis.base import REGISTRY, analysis_needs, tables
 from postproc.liggghts import prefix_shell
+from postproc.ensemble_plots import ENSEMBLE_FIGURES
 from postproc.plotting import FIGURES
 from postproc.scene import (
     SceneError,
@@ -107,12 +108,19 @@ FILES_PATTERN = names_pattern([r for r in RUNS if not is_live(RUNS[r].scene)])
 
 
 SCENE_PATTERN = "|".join(sorted({re.escape(r.scene_name) for r in RUNS.values()})) or "$^"
+# ensembles: results/{ens}/ensemble/ holds the statistics of the realisations of RUNS_OF_ENSEMBLE[ens]
+RUNS_OF_ENSEMBLE = {}
+for _run in RUNS.values():
+    if _run.ensemble_id:
+        RUNS_OF_ENSEMBLE.setdefault(str(Path(_run.ensemble_id).parent), []).append(_run.run_id)
+ENS_PATTERN = names_pattern(RUNS_OF_ENSEMBLE)
 
 
 wildcard_constraints:
     run=RUN_PATTERN,
     dep=DEP_PATTERN,
     scene=SCENE_PATTERN,
+    ens=ENS_PATTERN,
 
 
 def liggghts_command(wildcards, threads):
@@ -250,6 +258,16 @@ def sweep_items(wildcards):
     return [f"results/{run.run_id}/impact" for run in RUNS.values() if run.scene_name == wildcards.scene and run.swept]
 
 
+def ensemble_summaries(wildcards):
+    """summary.json of every realisation of the ensemble (written last: the tables are beside it)."""
+    return [f"results/{run}/tables/summary.json" for run in RUNS_OF_ENSEMBLE[wildcards.ens]]
+
+
+def ensemble_tables(wildcards):
+    """The realisations' tables folders, the arguments of `postproc ensemble` (a list: `:q` quotes each)."""
+    return [f"results/{run}/tables" for run in RUNS_OF_ENSEMBLE[wildcards.ens]]
+
+
 def vtk_outputs():
     """The VTK collections and files of rule vtk (postproc/vtk.py)."""
     return {name: f"results/{{run}}/vtk/{name}" for name in VTK_FILES}
@@ -265,11 +283,15 @@ def final_targets():
     for run_id, run in RUNS.items():
         targets.append(f"results/{run_id}/tables/summary.json")
         targets += [f"results/{run_id}/tables/{t}.parquet" for t in scene_tables(run.scene)]
-        if wants_figures(run.scene):
+        # a realisation's own figures on request only: its ensemble's figures draw them all
+        if wants_figures(run.scene) and not run.ensemble_id:
             targets += [f"results/{run_id}/figures/{name}.png" for name in FIGURES]
         if "vtk" in run.scene["analyses"]:
             targets += [f"results/{run_id}/vtk/{name}" for name in VTK_FILES]
         if {"vtk", "render"} & set(run.scene["analyses"]):
             targets.append(f"results/{run_id}/render")
     targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]
+    for ens in RUNS_OF_ENSEMBLE:
+        targets.append(f"results/{ens}/ensemble/summary.json")
+        targets += [f"results/{ens}/ensemble/figures/{name}.png" for name in ENSEMBLE_FIGURES]
     return targets

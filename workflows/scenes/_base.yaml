@@ -48,6 +48,10 @@ numerics:
   checkpoint_dt: 0.5      # [s]
 crowns:
   width_rm: 6.0           # [Rm] thickness of the concentric crowns (paper: 6 Rm)
+ensemble:                 # realisations (postproc/realisations.py): results/SCENE/realisations/r=NNN
+  realisations: 1         # [-] runs of this scene; 1: one run, no ensemble
+  vary: seed              # seed (a new deposit each) | impact_point (one deposit) | both
+  x_span_rm: 20.0         # [Rm] impact points over impact.x_offset_rm +- x_span_rm / 2
 analysis:                 # choices of definition (postproc/settings.py, postproc/README.md)
   crowns: bed             # bed: ejected grains in no crown; distance: by centre only (the old rule)
   strong_threshold: sample  # sample | crown | release: the mean Fn separating strong from weak
