@@ -18,12 +18,15 @@ analyses write them) and writes into DIR (``results/SCENE/ensemble``):
     text value (``projectile.outcome.class``): the count of each value. ``headline`` holds the
     numbers the README and the reproduction report quote.
 ``crowns.parquet``, ``sample.parquet``
-    Long tables of the time series over realisations: ``[crown,] step, time, quantity, n,
-    mean, std, q05, q50, q95`` (SI units of the realisations' columns, postproc/README.md). Rows
-    are matched by step (the realisations of one scene share dt); a crown absent from a
-    realisation at a step is left out of that row's ``n``.
+    Long tables of the time series over realisations: ``[crown,] time, step_first, quantity, n,
+    mean, std, q05, q50, q95`` (SI units of the realisations' columns, postproc/README.md). The
+    realisations' dt differ slightly (a fraction of the Rayleigh time of each sample's smallest
+    grain), so each is interpolated linearly onto the first realisation's times
+    (``step_first``: its step numbers); a realisation that does not cover a time, or lacks the
+    crown, is left out of that row's ``n``.
 
-Memory holds one column of every realisation at a time, never every table at once.
+Memory holds one realisation's table and the statistics' matrices (realisations x rows per
+quantity), never every table at once.
 """
 
 from __future__ import annotations
@@ -69,13 +72,13 @@ HEADLINE: dict[str, str] = {
     "energy.max_excess": "-",
 }
 #: Keys of the series tables (not quantities).
-SERIES_KEYS = ("crown", "step", "time")
+SERIES_KEYS = ("crown", "step", "time", "step_first")
 #: Columns of the crowns table that describe the crown, not the grains (same in every realisation).
 CROWN_GEOMETRY = ("r_inner", "r_outer")
 
 
 class EnsembleError(ValueError):
-    """Realisations that cannot be put together (missing tables, different time steps)."""
+    """Realisations that cannot be put together (too few, missing tables)."""
 
 
 # --------------------------------------------------------------------------- summary numbers
@@ -205,9 +208,11 @@ def read_realisation(tables_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     run = summary.get("run") or {}
     name = str(run.get("scene_name") or tables_dir.parent)
     desc: dict[str, Any] = {"run": name, "realisation": _realisation_index(name)}
-    info = _json(tables_dir.parent / "impact" / "run.json")
+    impact = tables_dir.parent / "impact"
+    info = _json(impact / "run.json")
     params = info.get("params", {})
-    deposit = Path(str(params.get("DEPOSIT", ""))).parent
+    # the deck's DEPOSIT: relative to the impact folder (postproc checkpoint writes it so)
+    deposit = (impact / str(params.get("DEPOSIT", ""))).parent if params.get("DEPOSIT") else Path()
     desc["deposit"] = deposit.name or None
     desc["seed_prime"] = _json(deposit / "run.json").get("params", {}).get("SEED") if deposit.name else None
     desc["x_offset_rm"] = params.get("X_OFFSET_RM")
@@ -223,7 +228,7 @@ def _json(path: Path) -> dict[str, Any]:
 def peak_numbers(tables_dir: Path) -> dict[str, float]:
     """The KE onset and peak times of each crown from the realisation's peaks table (per step in
     the live mode): ``crowns.c<k>.ke_onset_time`` and ``crowns.c<k>.ke_peak_time``."""
-    path = table_path(tables_dir, "peaks")
+    path = Path(tables_dir) / "peaks.parquet"  # the ke_peaks analysis' table
     if not path.is_file():
         return {}
     peaks = pd.read_parquet(path, columns=["crown", "ke_onset_time", "ke_peak_time"])
@@ -249,45 +254,60 @@ def realisation_rows(tables_dirs: list[Path]) -> tuple[pd.DataFrame, dict[str, s
 
 # --------------------------------------------------------------------------- time series
 
-def _index(paths: list[Path], keys: list[str]) -> tuple[pd.DataFrame, list[np.ndarray]]:
-    """The union of the realisations' row keys (sorted) and, per realisation, the position of
-    each of its rows in that union."""
-    per = [pd.read_parquet(p, columns=keys) for p in paths]
-    union = pd.concat(per, ignore_index=True).drop_duplicates(subset=[k for k in keys if k != "time"])
-    union = union.sort_values([k for k in keys if k != "time"]).reset_index(drop=True)
-    match = [k for k in keys if k != "time"]
-    lookup = pd.MultiIndex.from_frame(union[match]) if len(match) > 1 else pd.Index(union[match[0]])
-    positions = []
-    for p, frame in zip(paths, per):
-        at = lookup.get_indexer(pd.MultiIndex.from_frame(frame[match]) if len(match) > 1 else frame[match[0]])
-        t_union = union["time"].to_numpy()[at]
-        if not np.allclose(t_union, frame["time"].to_numpy(), rtol=1e-9, atol=0):
-            raise EnsembleError(f"{p}: its steps fall at other times than the first realisation's "
-                                "(realisations of one ensemble share dt): not one ensemble")
-        positions.append(at)
-    return union, positions
+def _grid(paths: list[Path], by_crown: bool) -> pd.DataFrame:
+    """The rows of the statistics: the first realisation's ``[crown,] time`` (its steps)."""
+    keys = ["crown", "step", "time"] if by_crown else ["step", "time"]
+    grid = pd.read_parquet(paths[0], columns=keys).drop_duplicates(subset=keys[:-2] + ["time"])
+    return grid.sort_values(keys[:-2] + ["time"]).reset_index(drop=True).rename(columns={"step": "step_first"})
 
 
-def series_stats(paths: list[Path], keys: list[str]) -> pd.DataFrame:
-    """Long table of statistics over realisations, one row per key and quantity.
+def _resampled(frame: pd.DataFrame, grid: pd.DataFrame, name: str, by_crown: bool) -> np.ndarray:
+    """Column ``name`` of one realisation on the grid's times: linear between its own rows,
+    NaN outside its time range (or where it lacks the crown)."""
+    out = np.full(len(grid), np.nan)
+    groups = grid.groupby("crown").indices if by_crown else {None: np.arange(len(grid))}
+    own = frame.groupby("crown") if by_crown else None
+    for crown, at in groups.items():
+        if by_crown:
+            if crown not in own.groups:
+                continue
+            rows = own.get_group(crown)
+        else:
+            rows = frame
+        rows = rows.sort_values("time")
+        t = rows["time"].to_numpy(dtype=float)
+        y = pd.to_numeric(rows[name], errors="coerce").to_numpy(dtype=float)
+        want = grid["time"].to_numpy(dtype=float)[at]
+        inside = (want >= t[0] - 1e-12 * abs(t[0])) & (want <= t[-1] + 1e-12 * abs(t[-1]))
+        out[at[inside]] = np.interp(want[inside], t, y)
+    return out
+
+
+def series_stats(paths: list[Path], by_crown: bool) -> pd.DataFrame:
+    """Long table of statistics over realisations, one row per grid time (and crown) and quantity.
+
+    The realisations' time steps differ (dt is a fraction of the Rayleigh time of each sample's
+    smallest grain), so their rows do not fall at the same times: each is interpolated
+    linearly onto the first realisation's times (``step_first`` keeps its step numbers), and
+    left out (``n``) where it does not cover a time.
 
     Parameters
     ----------
     paths : list of Path
         The same table (crowns.parquet or sample.parquet) of every realisation.
-    keys : list of str
-        Its row keys: ``[crown, step, time]`` or ``[step, time]``.
+    by_crown : bool
+        Whether the table has a ``crown`` column (the crowns table).
     """
-    union, positions = _index(paths, keys)
+    grid = _grid(paths, by_crown)
+    keys = ["crown", "step", "time"] if by_crown else ["step", "time"]
     names = [c for c in pq.read_schema(paths[0]).names if c not in SERIES_KEYS and c not in CROWN_GEOMETRY]
-    parts = []
-    for name in names:
-        matrix = np.full((len(paths), len(union)), np.nan)
-        for i, (p, at) in enumerate(zip(paths, positions)):
-            column = pd.read_parquet(p, columns=[name])[name]
-            matrix[i, at] = pd.to_numeric(column, errors="coerce").to_numpy(dtype=float)
-        parts.append(_column_stats(union, name, matrix))
-    return pd.concat(parts, ignore_index=True)
+    matrices = {name: np.full((len(paths), len(grid)), np.nan) for name in names}
+    for i, p in enumerate(paths):
+        # one realisation at a time: memory is one table plus the statistics' matrices
+        frame = pd.read_parquet(p, columns=[*keys, *names])
+        for name in names:
+            matrices[name][i] = _resampled(frame, grid, name, by_crown)
+    return pd.concat([_column_stats(grid, name, m) for name, m in matrices.items()], ignore_index=True)
 
 
 def _column_stats(union: pd.DataFrame, name: str, matrix: np.ndarray) -> pd.DataFrame:
@@ -335,7 +355,7 @@ def ensemble(tables_dirs: list[Path], out: Path) -> dict[str, Any]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows, units = realisation_rows(tables_dirs)
-    for name, keys in (("crowns", ["crown", "step", "time"]), ("sample", ["step", "time"])):
+    for name, by_crown in (("crowns", True), ("sample", False)):
         paths = [table_path(d, name) for d in tables_dirs]
         have = [p.is_file() for p in paths]
         if not any(have):
@@ -343,7 +363,7 @@ def ensemble(tables_dirs: list[Path], out: Path) -> dict[str, Any]:
         if not all(have):
             missing = [str(p) for p, h in zip(paths, have) if not h]
             raise EnsembleError(f"{missing[0]}: missing, while other realisations have a {name} table")
-        table = series_stats(paths, keys)
+        table = series_stats(paths, by_crown)
         atomic_write(table_path(out, name), lambda tmp, t=table: t.to_parquet(tmp, index=False))
         log.info("wrote %s (%d rows)", table_path(out, name), len(table))
     flat_units = {c: unit_of(c, units) for c in rows.columns if c not in ("run",)}
