@@ -5,11 +5,15 @@ An explicit DEM run whose time step is above the stability limit (bypassing the 
 LIGGGHTS stops with an error, or its energy grows without bound. :func:`check_sample_table`
 looks at the whole-sample energy budget and refuses the run when
 
-* any energy is NaN or infinite (a blown-up state), or
+* any energy is NaN or infinite from some row to the end (a blown-up state), or
 * grains are lost (``n_particles`` below its release value), or
 * the total energy exceeds the input plus the tangential spring's source,
   max (e_total - e_input - e_spring_source) / e_input, by more than :data:`ENERGY_EXCESS_MAX`
   (without an ``e_spring_source`` column, S = 0).
+
+A non-finite value in one row with finite rows after it is not an instability (a blown-up
+state never recovers) but a damaged value in a dump or projectile.txt: it is refused as
+:class:`CorruptValueError`, with a message that says so instead of advising a smaller time step.
 
 Why 5 %: physically e_total <= e_input + S (friction only dissipates; S is the energy
 LIGGGHTS's incremental tangential spring injects when its stiffness changes at fixed shear
@@ -39,6 +43,10 @@ class UnstableRunError(ValueError):
     """The run is numerically unstable; its results must not be used (one-line message)."""
 
 
+class CorruptValueError(ValueError):
+    """A non-finite value in one row between finite ones: a damaged file, not an instability."""
+
+
 def _where(sdf: pd.DataFrame, k: int) -> str:
     return f"step {int(sdf['step'].iloc[k])} (t = {float(sdf['time'].iloc[k]):.6g} s)"
 
@@ -62,9 +70,18 @@ def check_sample_table(sdf: pd.DataFrame, run_dir: Path | str,
             "(scene numerics.dt_fraction, deck DT_FRAC / DT_HERTZ_FRAC)")
     found: list[tuple[int, str]] = []  # (row, what) of the first failure of each check
     cols = [c for c in _FINITE_COLUMNS if c in sdf.columns]
-    bad = ~np.isfinite(sdf[cols].to_numpy(dtype=float)).all(axis=1)
+    values = sdf[cols].to_numpy(dtype=float)
+    bad = ~np.isfinite(values).all(axis=1)
     if bad.any():
-        found.append((int(np.flatnonzero(bad)[0]), "non-finite energy"))
+        k = int(np.flatnonzero(bad)[0])
+        if not bad[k:].all():
+            # an instability never recovers: finite rows after a non-finite one mean a damaged value
+            column = cols[int(np.flatnonzero(~np.isfinite(values[k]))[0])]
+            raise CorruptValueError(
+                f"{run_dir}: corrupt value: {column} is {values[k][cols.index(column)]} at {_where(sdf, k)} "
+                f"while {int((~bad[k:]).sum())} later rows are finite: a damaged dump or projectile.txt "
+                "(disk, copy or hand edit), not a numerical instability; run the impact again")
+        found.append((k, "non-finite energy"))
     if "n_particles" in sdf.columns:
         n = sdf["n_particles"].to_numpy()
         lost = n < n[0]

@@ -19,7 +19,7 @@ from conftest import REPO, SMALL_SAMPLE, provenance, run_deck, snakemake
 from postproc.io.checkpoint import checkpoints, last_printed_step, prepare_run_dir
 from postproc.io.contract import CONTACT_COLUMNS, PARTICLE_COLUMNS
 from postproc.io.dump import DumpReader
-from postproc.io.runinfo import write_run_json
+from postproc.io.runinfo import RunInfoError, write_run_json
 from postproc.liggghts import liggghts_argv, var_argv
 from postproc.pipeline import analyse
 from postproc.scene import deposit_key, load_scene
@@ -160,3 +160,27 @@ def test_failed_liggghts_run_fails_its_rule_with_the_error_in_the_log(workflow_c
     assert "ERROR" in log and "Lost atoms" in log, log[-2000:]
     assert not (results / "impact" / "run.json").exists()
     assert "rule deposit" not in proc.stdout + proc.stderr  # the seeded deposit was used
+
+
+def test_ctrl_c_writes_nothing_outside_the_run_and_is_not_taken_for_complete(small_deposit: Path,
+                                                                            tmp_path: Path) -> None:
+    # LIGGGHTS started in a folder of its own (as the rules start it in the project root): on
+    # SIGINT it would write restart_forced_liggghts_<step>.data there; the decks turn that off
+    start = tmp_path / "project"
+    shutil.copytree(REPO / "decks", start / "decks")
+    out = tmp_path / "run"
+    extra = prepare_run_dir(out, small_deposit / "deposit.restart", _key(), DECKS)
+    proc = subprocess.Popen(_command(out, extra), cwd=start, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and last_printed_step(out / "projectile.txt") < 200:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    output, _ = proc.communicate(timeout=120)
+    assert "SIGINT/SIGTERM caught - quitting on first occasion" in output
+    assert sorted(p.name for p in start.iterdir()) == ["decks"]  # no restart_forced_*.data
+    assert not list(out.glob("restart_forced*"))
+    # LIGGGHTS exits 0 after the signal: provenance is what refuses the cut run
+    with pytest.raises(RunInfoError, match="no .IMPACT done. line: LIGGGHTS did not finish this run"):
+        write_run_json(out)
+    assert not (out / "run.json").exists()
