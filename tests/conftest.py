@@ -117,7 +117,7 @@ def impacts_12x8(small_deposit: Path, tmp_path_factory: pytest.TempPathFactory) 
 #: What a Snakemake run needs. postproc/ is copied too: the Snakefile imports postproc from its
 #: own folder (common.smk: sys.path.insert(0, workflow.basedir)) and postproc/scene.py finds
 #: the scenes relative to its own file (SCENE_DIR), so a scene written into the copy is seen.
-WORKFLOW_PARTS = ("Snakefile", "workflows", "decks", "postproc")
+WORKFLOW_PARTS = ("Snakefile", "workflows", "decks", "postproc", "scripts")
 
 
 def copy_workflow(dest: Path) -> Path:

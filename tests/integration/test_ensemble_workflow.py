@@ -5,6 +5,7 @@ realisations' own tables."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,9 @@ import pytest
 
 from conftest import snakemake
 from postproc.ensemble_plots import ENSEMBLE_FIGURES
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "scripts"))
+from reproduction import CHECKS  # noqa: E402
 
 pytestmark = [pytest.mark.liggghts, pytest.mark.slow]
 
@@ -65,6 +69,13 @@ def test_two_realisations_and_their_statistics(workflow_copy: Path) -> None:
     assert front["n"] == 2 and front["mean"] == pytest.approx(rows["crowns.c1.ke_peak_time"].mean(), rel=1e-12)
     for name in ENSEMBLE_FIGURES:
         assert (ens / "figures" / f"{name}.png").stat().st_size > 0
+    # the paper's statements tried on each realisation: every row counts over the 2 of them
+    report = (ens / "reproduction.md").read_text()
+    rows = [line for line in report.splitlines() if line.startswith("| ") and "“" in line]
+    assert len(rows) == len(CHECKS)
+    assert all(any(f"| {k} of {m} |" in row for k in range(3) for m in range(3)) for row in rows)
+    depth = summary["numbers"]["projectile.penetration"]
+    assert depth["n"] == 2 and f"| projectile penetration [mm] | {1e3 * depth['mean']:.4g} +- " in report
     # a second call has nothing to do
     again = snakemake(workflow_copy, "--cores", "2", "--config", "scenes=tiny,tiny-ens", "-n")
     assert again.returncode == 0 and "Nothing to be done" in again.stdout + again.stderr

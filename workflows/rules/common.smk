@@ -291,7 +291,9 @@ def final_targets():
         if {"vtk", "render"} & set(run.scene["analyses"]):
             targets.append(f"results/{run_id}/render")
     targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]
-    for ens in RUNS_OF_ENSEMBLE:
+    for ens, members in RUNS_OF_ENSEMBLE.items():
         targets.append(f"results/{ens}/ensemble/summary.json")
         targets += [f"results/{ens}/ensemble/figures/{name}.png" for name in ENSEMBLE_FIGURES]
+        if wants_figures(RUNS[members[0]].scene):  # the statements need the crowns tables
+            targets.append(f"results/{ens}/ensemble/reproduction.md")
     return targets
