@@ -5,7 +5,7 @@ SNAKEMAKE := .venv/bin/snakemake
 PYTHON := .venv/bin/python
 CORES ?= 2
 
-.PHONY: setup demo paper test test-fast lint bench bench-quick accuracy docs clean
+.PHONY: setup demo paper ensemble test test-fast lint bench bench-quick accuracy docs clean
 setup:
 	@bash scripts/setup.sh
 
@@ -14,6 +14,10 @@ demo: setup
 
 paper: setup
 	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper
+
+# 20 realisations of the paper scene (seed and impact point), statistics in results/paper-ensemble/ensemble/
+ensemble: setup
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper-ensemble
 
 test: setup
 	$(PYTHON) -m pytest $(PYTEST_ARGS)
@@ -50,6 +54,9 @@ docs: setup
 	$(PYTHON) scripts/paper_docs.py
 	$(PYTHON) scripts/reproduction.py results/paper/tables --out docs/reproduction.md
 	$(PYTHON) scripts/scene_speedup.py
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper-ensemble
+	$(PYTHON) scripts/ensemble_docs.py results/paper-ensemble/ensemble --docs docs
+	cp results/paper-ensemble/ensemble/reproduction.md docs/reproduction_ensemble.md
 	HARD_CASES_JSON=results/hard_cases.json $(PYTHON) -m pytest -q tests/validation/test_hard_cases.py \
 		&& $(PYTHON) scripts/gen_hard_cases_table.py results/hard_cases.json
 	$(PYTHON) scripts/gen_readme.py
