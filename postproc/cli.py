@@ -8,6 +8,7 @@ figures TABLES_DIR      the paper's figures from the tables
 checkpoint RUN_DIR      prepare an impact folder: resume from its latest complete checkpoint or start afresh
 collect RUN_DIR... --out CSV   one table of runs' summaries, swept keys as columns
 ensemble TABLES_DIR... --out DIR   statistics over the realisations of an ensemble (+ figures)
+restitution TABLES_DIR... --out DIR   rebound statistics of a restitution family per condition (+ figures)
 validate [SCENE ...]    check scene files (and a config) as the workflow does, before LIGGGHTS starts
 live -- -var OUT DIR ... run the impact deck in-process, analyse every step -> tables + run.json
 vtk RUN_DIR             ParaView time series (.vtp + .pvd) of particles, contacts, crowns, walls
@@ -163,6 +164,18 @@ def _cmd_ensemble(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_restitution(args: argparse.Namespace) -> int:
+    from postproc.restitution import restitution
+    from postproc.restitution_plots import make_restitution_figures
+
+    table, quantiles = restitution([Path(d) for d in args.tables_dirs], Path(args.out))
+    log.info("restitution of %d runs in %d conditions: %s", len(table), len(quantiles), args.out)
+    if args.figures:
+        for path in make_restitution_figures(Path(args.out), Path(args.figures), name=args.name or ""):
+            log.info("wrote %s", path)
+    return 0
+
+
 def _cmd_render(args: argparse.Namespace) -> int:
     from postproc.render import render_run
 
@@ -277,6 +290,15 @@ def build_parser() -> argparse.ArgumentParser:
     ens.add_argument("--out", required=True, help="ensemble folder (results/SCENE/ensemble)")
     ens.add_argument("--figures", help="also draw the figures (mean and 5-95 %% band) into this folder")
     ens.set_defaults(func=_cmd_ensemble)
+
+    rst = sub.add_parser("restitution", help="rebound statistics (restitution coefficients, rebound angle, "
+                                             "outcomes) per incidence condition of a family of runs")
+    rst.add_argument("tables_dirs", nargs="+", metavar="TABLES_DIR",
+                     help="each run's tables folder (results/<run>/tables, impact/run.json beside it)")
+    rst.add_argument("--out", required=True, help="folder of restitution.csv and restitution_quantiles.csv")
+    rst.add_argument("--figures", help="also draw the histograms, bands and outcome shares into this folder")
+    rst.add_argument("--name", help="name written on the figures (default: the --out folder)")
+    rst.set_defaults(func=_cmd_restitution)
 
     val = sub.add_parser("validate", help="validate scene files and a workflow config")
     val.add_argument("scenes", nargs="*", help="scene names or YAML files (default: every scene of "

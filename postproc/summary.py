@@ -21,14 +21,17 @@
   older fit through every crown holding grains (crown 0 included), for comparison.
 * ``openings``: ``raw``, ``real``, ``closed`` (whole-sample final counts) and
   ``chatter_share`` = closed / raw (see :mod:`postproc.analysis.events`).
-* ``projectile.outcome`` (:func:`projectile_outcome`): ``class`` rebound / deflection / burial,
-  with ``restitution_normal`` and ``restitution_energy`` only for a rebound, the deflection
-  angle after the first contact and the first grain touched with its lateral offset.
+* ``projectile.outcome`` (:func:`projectile_outcome`): ``class`` rebound / deflection / burial
+  for normal and oblique incidence, with the restitution coefficients (``restitution_normal``
+  e_n, ``restitution_tangential`` e_t, ``restitution_energy`` e_E, ``..._translational``) and the
+  ``rebound_angle_deg`` only for a rebound (:mod:`postproc.rebound`), the exit's velocity and
+  angles after the first contact and the first grain touched with its lateral offset.
 * ``projectile``: ``penetration`` (m): max depth of its lowest point below the impact point;
   ``v_in`` (m/s): velocity at the last frame before the first impact frame (the release
   velocity if none); ``v_out``: velocity at the first later frame where it has no contact and
   moves up (vy > 0), None if it never leaves; ``restitution_normal`` = -vy_out / vy_in;
-  ``restitution_energy`` = ek_out / ek_in.
+  ``restitution_energy`` = ek_out / ek_in (the older numbers, whatever the outcome: a
+  deflection gets them too; ``projectile.outcome`` holds the ones to quote).
 * ``energy``: ``max_excess`` = max (e_total - e_input - e_spring_source) / e_input (<= 0
   physically when friction is the only dissipation and S = e_spring_source, the energy the
   tangential spring's stiffness change injects, is accounted for: positive values are
@@ -52,7 +55,9 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
+from postproc import rebound
 from postproc.geometry import ImpactPoint
+from postproc.rebound import REBOUND_MAX_ANGLE
 
 log = logging.getLogger(__name__)
 
@@ -146,78 +151,120 @@ def openings_summary(sdf: pd.DataFrame) -> dict[str, Any]:
             "chatter_share": closed / raw if raw > 0 else None}
 
 
-#: [deg] a rebound leaves within this angle of the upward vertical; a wider exit is a deflection
-REBOUND_MAX_ANGLE = 45.0
+def contact_free(pdf: pd.DataFrame, ek_ref: float | None = None) -> np.ndarray:
+    """Rows where the projectile touches nothing: ``n_contacts == 0`` when the table counts
+    contacts; from projectile.txt alone (``n_contacts`` = -1) where the contact force (gravity
+    excluded) vanishes, |F| <= 1e-9 max(1, |ek_ref|) N (projectile.txt prints 15 digits)."""
+    n_c = pdf["n_contacts"].to_numpy()
+    if (n_c >= 0).all():
+        return n_c == 0
+    ref = abs(float(pdf["ek"].iloc[0])) if ek_ref is None else abs(ek_ref)
+    return np.hypot(pdf["fx"].to_numpy(float), pdf["fy"].to_numpy(float)) <= 1e-9 * max(1.0, ref)
+
+
+def emerging_exit(steps: np.ndarray, free: np.ndarray, y_low: np.ndarray, vy: np.ndarray, level: float,
+                  first_touch: int | None, start: int) -> int | None:
+    """Row of the projectile's exit from the bed: the first row of the first contact-free
+    interval (consecutive free rows) after the first contact in which it *emerges*: its lowest
+    point rises above ``level`` (the surface at the impact point) before it touches anything
+    again, or, for an interval still running at the table's end, it moves up there (the decks'
+    own rebound test, END_ON_REBOUND: free and vy > 0). None if it never emerges. A moment free
+    inside the bed, between two collisions with grains (the bed is elastic: a grain pushed down
+    comes back up), is no exit, whatever the rows' spacing."""
+    after = steps > (steps[first_touch] if first_touch is not None else start)
+    rows = np.flatnonzero(after & free)
+    if not rows.size:
+        return None
+    # split into intervals of consecutive rows
+    breaks = np.flatnonzero(np.diff(rows) > 1)
+    for a, b in zip(np.r_[0, breaks + 1], np.r_[breaks, rows.size - 1]):
+        i, k = int(rows[a]), int(rows[b])
+        if (y_low[i:k + 1] > level).any():
+            return i
+        if k == len(steps) - 1 and vy[k] > 0:
+            return i
+    return None
 
 
 def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int | None,
                        first_contact: pd.DataFrame | None = None
                        ) -> dict[str, Any]:
-    """Classify the projectile's outcome from its table (rows at the snapshot frames).
+    """Classify the projectile's outcome from its table (rows at the snapshot frames), for
+    normal and oblique incidence (conventions and coefficients: :mod:`postproc.rebound`).
 
-    * ``rebound``: at its first exit from contact after the impact (the first contact-free
-      frame after the first contact) it moves up (vy > 0) within :data:`REBOUND_MAX_ANGLE` of
-      the vertical (|vx| < tan(45 deg) vy) and its lowest point is above the surface level at
-      the impact point (``impact.y``): it leaves upward through the surface. A projectile
-      sent sideways that bounces up later is a deflection. ``restitution_normal`` =
-      -vy_out / vy_in and ``restitution_energy`` = ek_out / ek_in at that frame, reported for
-      a rebound only.
-    * ``burial``: no rebound and, at the last frame, the projectile's centre is below the
-      surface level (more than half of it under the surface).
-    * ``deflection``: any other outcome (it is sent sideways or rolls on the surface).
+    The incoming velocity ``v_in`` is the last row before the first impact frame (before the
+    first contact row when the impact frame is unknown: projectile.txt alone); the *exit* is the
+    first row of the first contact-free interval (:func:`contact_free`) after the first contact
+    in which the projectile emerges above the surface level at the impact point (``impact.y``),
+    or which is still running, moving up, at the end of the table (:func:`emerging_exit`);
+    ``v_out`` is its velocity there.
 
-    Always reported: ``deflection_deg``, the angle between the incoming velocity and the
-    velocity at the end of the first contact (the first contact-free frame after the impact;
-    None if it never leaves contact), ``exit_angle_deg`` (that velocity's angle from the upward
-    vertical), the first grain touched (``first_grain``, ``first_grain_dx`` (m), its lateral
-    offset from the projectile's centre, and ``first_grain_offset_deg``, the line of centres'
-    angle from the downward vertical) from the ``first_contact`` table.
+    * ``rebound``: at the exit the projectile moves up in the rebound sector (exit elevation
+      beta from the surface, forward: ``max(0, 45 - theta_in) < beta < 135`` deg; at normal
+      incidence within 45 deg of the vertical). Restitution coefficients (e_n, e_t, e_E,
+      e_E_trans) and the rebound angle are reported for a rebound only.
+    * ``deflection``: the exit lies outside the rebound sector (sent sideways at normal
+      incidence, flat backwards at oblique incidence: by the flank of a grain). Judged at the
+      first exit only: a projectile sent sideways that bounces up later is a deflection.
+    * ``burial``: no exit before the run ends (it stays in, or on, the bed).
+
+    Always reported (None without an exit): ``v_in``, ``v_out`` (m/s), ``omega_in``,
+    ``omega_out`` (rad/s), ``incidence_deg``, ``exit_time`` (s), ``exit_elevation_deg``,
+    ``mirror_deg`` (the exit's angle from the mirror direction), ``deflection_deg`` (from the
+    incoming velocity), ``exit_angle_deg`` (from the upward vertical), and the first grain
+    touched (``first_grain``, ``first_grain_dx`` (m), ``first_grain_offset_deg``, from the
+    ``first_contact`` table).
     """
     steps = pdf["step"].to_numpy()
     vx, vy = pdf["vx"].to_numpy(float), pdf["vy"].to_numpy(float)
+    om = pdf["omega"].to_numpy(float) if "omega" in pdf else np.zeros(len(pdf))
     ek = pdf["ek"].to_numpy(float)
-    before = np.flatnonzero(steps < impact_step) if impact_step is not None else np.array([0])
-    i_in = int(before[-1]) if before.size else 0
-    out: dict[str, Any] = {"class": None, "restitution_normal": None, "restitution_energy": None,
-                           "rebound_time": None, "deflection_deg": None, "exit_angle_deg": None,
-                           "criterion": f"rebound: at the first exit from contact, vy > 0 within "
-                                        f"{REBOUND_MAX_ANGLE:g} deg of the vertical, lowest point "
-                                        "above the impact level; "
-                                        "burial: centre below the impact level at the end; "
-                                        "else deflection"}
-    n_c = pdf["n_contacts"].to_numpy()
-    known = (n_c >= 0).all()
-    free = n_c == 0 if known else np.zeros(len(pdf), bool)
+    free = contact_free(pdf)
     start = impact_step if impact_step is not None else steps[0]
-    after = steps > start
     touched = np.flatnonzero((steps >= start) & ~free)  # the first contact: from the impact frame on
-    if touched.size:
-        leave = np.flatnonzero(after & free & (steps > steps[touched[0]]))
+    if impact_step is not None:
+        before = np.flatnonzero(steps < impact_step)
+        i_in = int(before[-1]) if before.size else 0
     else:
-        leave = np.flatnonzero(after & free)
-    if leave.size:
-        j = int(leave[0])
+        i_in = max(int(touched[0]) - 1, 0) if touched.size else 0
+    out: dict[str, Any] = {"class": None, "restitution_normal": None, "restitution_tangential": None,
+                           "restitution_energy": None, "restitution_energy_translational": None,
+                           "rebound_angle_deg": None, "rebound_time": None,
+                           "incidence_deg": rebound.incidence_deg(vx[i_in], vy[i_in]),
+                           "v_in": [float(vx[i_in]), float(vy[i_in])], "omega_in": float(om[i_in]),
+                           "v_out": None, "omega_out": None, "exit_time": None,
+                           "exit_elevation_deg": None, "mirror_deg": None,
+                           "deflection_deg": None, "exit_angle_deg": None,
+                           "criterion": "exit: the first contact-free interval after the first contact "
+                                        "in which the projectile emerges above the impact level; rebound: "
+                                        "at the exit, moving up within the rebound sector (at most "
+                                        f"{REBOUND_MAX_ANGLE:g} deg flatter than the mirror direction forward, "
+                                        f"{REBOUND_MAX_ANGLE:g} deg past the normal backward); burial: no exit "
+                                        "before the run ends; else deflection"}
+    # the exit: the first row of the first contact-free interval after the first contact in
+    # which the projectile emerges from the bed (:func:`emerging_exit`)
+    j = emerging_exit(steps, free, pdf["y_low"].to_numpy(float), vy, impact.y,
+                      int(touched[0]) if touched.size else None, start)
+    is_rebound = False
+    if j is not None:
         v_in = np.array([vx[i_in], vy[i_in]])
         v_out = np.array([vx[j], vy[j]])
         cos = float(v_in @ v_out / (np.linalg.norm(v_in) * np.linalg.norm(v_out) or 1.0))
-        out["deflection_deg"] = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-        out["exit_angle_deg"] = float(np.degrees(np.arctan2(abs(vx[j]), vy[j])))
-    y_low = pdf["y_low"].to_numpy(float)
-    up = (after & free & (vy > 0) & (np.abs(vx) < np.tan(np.radians(REBOUND_MAX_ANGLE)) * vy)
-          & (y_low > impact.y))
-    # judged at the first exit from contact only: a projectile sent sideways that bounces up
-    # later (rolling over the surface, hitting it again) was deflected, not rebounded
-    cand = np.flatnonzero(up)
-    cand = cand[:1] if leave.size and cand.size and cand[0] == leave[0] else cand[:0]
-    if cand.size:
-        j = int(cand[0])
+        out.update({"v_out": [float(vx[j]), float(vy[j])], "omega_out": float(om[j]),
+                    "exit_time": float(pdf["time"].iloc[j]),
+                    "exit_elevation_deg": rebound.exit_elevation_deg(vx[i_in], vy[i_in], vx[j], vy[j]),
+                    "mirror_deg": rebound.mirror_deg(vx[i_in], vy[i_in], vx[j], vy[j]),
+                    "deflection_deg": float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))),
+                    "exit_angle_deg": float(np.degrees(np.arctan2(abs(vx[j]), vy[j])))})
+        # judged at the first exit only: a projectile sent sideways that bounces up later
+        # (rolling over the surface, hitting it again) was deflected, not rebounded
+        is_rebound = rebound.in_rebound_sector(vx[i_in], vy[i_in], vx[j], vy[j])
+    if is_rebound:
         out["class"] = "rebound"
-        out["rebound_time"] = float(pdf["time"].iloc[j])
-        out["restitution_normal"] = -vy[j] / vy[i_in] if vy[i_in] != 0 else None
-        out["restitution_energy"] = ek[j] / ek[i_in] if ek[i_in] > 0 else None
+        out["rebound_time"] = out["exit_time"]
+        out.update(rebound.coefficients((vx[i_in], vy[i_in]), (vx[j], vy[j]), ek[i_in], ek[j]))
     else:
-        centre = float(pdf["y"].iloc[-1])
-        out["class"] = "burial" if centre < impact.y else "deflection"
+        out["class"] = "burial" if j is None else "deflection"
     if first_contact is not None and len(first_contact):
         fc = first_contact.iloc[0]
         out.update({"first_grain": int(fc["grain_id"]), "first_grain_dx": float(fc["dx"]),
@@ -226,7 +273,7 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
     else:
         out.update({"first_grain": None, "first_grain_dx": None, "first_grain_offset_deg": None,
                     "first_contact_time": None})
-    return out
+    return {k: (float(v) if isinstance(v, np.floating) else v) for k, v in out.items()}
 
 
 def _crowns_summary(cdf: pd.DataFrame, peaks: pd.DataFrame | None = None
@@ -272,10 +319,7 @@ def _projectile_summary(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int
     vx_in, vy_in = float(pdf["vx"].iloc[i_in]), float(pdf["vy"].iloc[i_in])
     out["v_in"] = [vx_in, vy_in]
     ek_in = float(pdf["ek"].iloc[i_in])
-    if (pdf["n_contacts"] >= 0).all():
-        free = pdf["n_contacts"].to_numpy() == 0
-    else:  # projectile.txt only: no contact force
-        free = np.hypot(pdf["fx"], pdf["fy"]).to_numpy() <= 1e-9 * max(1.0, abs(ek_in))
+    free = contact_free(pdf, ek_in)
     start = impact_step if impact_step is not None else steps[0]
     cand = np.flatnonzero(free & (pdf["vy"].to_numpy() > 0) & (steps > start))
     if cand.size:
@@ -325,6 +369,14 @@ UNITS: dict[str, str] = {
     "projectile.penetration": "m", "projectile.v_in": "m/s", "projectile.v_out": "m/s",
     "projectile.rebound_time": "s", "projectile.restitution_normal": "-",
     "projectile.restitution_energy": "-",
+    "projectile.outcome.restitution_normal": "-", "projectile.outcome.restitution_tangential": "-",
+    "projectile.outcome.restitution_energy": "-", "projectile.outcome.restitution_energy_translational": "-",
+    "projectile.outcome.rebound_angle_deg": "deg", "projectile.outcome.rebound_time": "s",
+    "projectile.outcome.incidence_deg": "deg", "projectile.outcome.v_in": "m/s",
+    "projectile.outcome.v_out": "m/s", "projectile.outcome.omega_in": "rad/s",
+    "projectile.outcome.omega_out": "rad/s", "projectile.outcome.exit_time": "s",
+    "projectile.outcome.exit_elevation_deg": "deg", "projectile.outcome.mirror_deg": "deg",
+    "projectile.outcome.deflection_deg": "deg", "projectile.outcome.exit_angle_deg": "deg",
     "energy.e_input": "J", "energy.e_projectile_release": "J", "energy.max_excess": "-",
     "energy.max_excess_uncorrected": "-", "energy.spring_source_max": "-",
     "energy.w_friction_final": "J", "energy.closure_error": "-", "energy.ke_check": "-",
@@ -354,8 +406,7 @@ def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFr
         out["openings"] = openings_summary(sdf)
     if pdf is not None and len(pdf):
         out["projectile"] = _projectile_summary(pdf, impact, impact_step)
-        out["projectile"]["outcome"] = projectile_outcome(pdf, impact, impact_step,
-                                                          first_contact)
+        out["projectile"]["outcome"] = projectile_outcome(pdf, impact, impact_step, first_contact)
     if sdf is not None and "e_total" in sdf:
         out["energy"] = _energy_summary(sdf, params)
     out["units"] = summary_units(out)
