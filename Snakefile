@@ -22,6 +22,7 @@ include: "workflows/rules/common.smk"
 include: "workflows/rules/simulate.smk"
 include: "workflows/rules/analyse.smk"
 include: "workflows/rules/ensemble.smk"
+include: "workflows/rules/restitution.smk"
 include: "workflows/rules/accuracy.smk"
 include: "workflows/rules/vtk.smk"
 

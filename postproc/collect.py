@@ -6,8 +6,9 @@
 and the numbers from the run's ``summary.json`` (``tables/summary.json`` beside or inside the
 impact folder). The swept scene keys are the run's Hive partition folders
 (``results/<scene>/sweep/speed=10/angle_deg=0`` gives the columns ``speed`` and ``angle_deg``),
-then the projectile's rebound, the front speed, the energy check and the per-crown KE peaks of
-``summary.json``. Units: ``<CSV stem>.units.json`` beside the CSV, column -> unit.
+then the projectile's outcome and, for a rebound only, its restitution (``projectile.outcome``),
+the front speed, the energy check and the per-crown KE peaks of ``summary.json``. Units:
+``<CSV stem>.units.json`` beside the CSV, column -> unit.
 """
 
 from __future__ import annotations
@@ -24,9 +25,11 @@ from postproc.io.runinfo import typed_value
 
 #: columns taken from summary.json, name -> (path in the JSON, unit)
 SUMMARY_COLUMNS: dict[str, tuple[tuple[str, ...], str]] = {
-    "rebound_time": (("projectile", "rebound_time"), "s"),
-    "restitution_normal": (("projectile", "restitution_normal"), "-"),
-    "restitution_energy": (("projectile", "restitution_energy"), "-"),
+    # the projectile's outcome (rebound / deflection / burial): restitution for a rebound only
+    "outcome": (("projectile", "outcome", "class"), "-"),
+    "rebound_time": (("projectile", "outcome", "rebound_time"), "s"),
+    "restitution_normal": (("projectile", "outcome", "restitution_normal"), "-"),
+    "restitution_energy": (("projectile", "outcome", "restitution_energy"), "-"),
     "penetration": (("projectile", "penetration"), "m"),
     "front_speed": (("front", "speed"), "m/s"),
     "e_input": (("energy", "e_input"), "J"),

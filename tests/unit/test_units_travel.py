@@ -77,8 +77,9 @@ def _fake_run(root: Path, run_id: str, v: float) -> Path:
     (impact / "run.json").write_text(json.dumps({"phase": "impact", "scene_name": run_id}))
     tables = impact.parent / "tables"
     tables.mkdir()
-    summary = {"projectile": {"rebound_time": 0.02, "restitution_normal": 0.3 * v / 10,
-                              "restitution_energy": 0.1, "penetration": 0.05},
+    outcome = {"class": "rebound", "rebound_time": 0.02, "restitution_normal": 0.3 * v / 10,
+               "restitution_energy": 0.1}
+    summary = {"projectile": {"penetration": 0.05, "outcome": outcome},
                "front": {"speed": 1000.0}, "crowns": [{"crown": 0, "ke_peak_time": 0.003, "ke_peak": 5.0}]}
     (tables / "summary.json").write_text(json.dumps(summary))
     return impact

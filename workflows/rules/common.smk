@@ -18,6 +18,7 @@ from postproc.analysis.base import REGISTRY, analysis_needs, tables
 from postproc.liggghts import prefix_shell
 from postproc.ensemble_plots import ENSEMBLE_FIGURES
 from postproc.plotting import FIGURES
+from postproc.restitution_plots import RESTITUTION_FIGURES
 from postproc.scene import (
     SceneError,
     check_free_space,
@@ -251,6 +252,19 @@ def sweep_summaries(wildcards):
     ]
 
 
+def sweep_tables(wildcards):
+    """The tables folders of the scene's sweep runs, the arguments of `postproc restitution`."""
+    return [f"results/{run.run_id}/tables" for run in RUNS.values() if run.scene_name == wildcards.scene and run.swept]
+
+
+def restitution_scenes():
+    """Restitution families: swept scenes whose runs write the projectile table only (no dump:
+    projectile.txt alone, postproc/restitution.py). Their sweep gets restitution tables and
+    figures instead of one ensemble folder per condition (the band figures of an ensemble need
+    the crowns and sample tables: they would be empty)."""
+    return sorted({r.scene_name for r in RUNS.values() if r.swept and scene_tables(r.scene) == ["projectile"]})
+
+
 def sweep_items(wildcards):
     """The impact folders of the scene's sweep runs, the arguments of `postproc collect`
     (swept keys from their key=value folders, numbers from their summary.json); a list, so
@@ -278,7 +292,8 @@ VTK_FILES = ("particles.pvd", "contacts.pvd", "crowns.vtp", "walls.vtp")
 
 def final_targets():
     """Tables of every run; figures only where the scene's analyses feed them; VTK and
-    pictures where the scene asks for them; sweep tables. Every one a named file."""
+    pictures where the scene asks for them; sweep tables; the restitution tables and figures of
+    a restitution family (instead of its conditions' ensemble folders). Every one a named file."""
     targets = []
     for run_id, run in RUNS.items():
         targets.append(f"results/{run_id}/tables/summary.json")
@@ -291,7 +306,13 @@ def final_targets():
         if {"vtk", "render"} & set(run.scene["analyses"]):
             targets.append(f"results/{run_id}/render")
     targets += [f"results/{scene}/sweep/summary.csv" for scene in swept_scenes()]
+    families = restitution_scenes()
+    for scene in families:
+        targets += [f"results/{scene}/sweep/{name}" for name in ("restitution.csv", "restitution_quantiles.csv")]
+        targets += [f"results/{scene}/sweep/restitution_figures/{name}.png" for name in RESTITUTION_FIGURES]
     for ens in RUNS_OF_ENSEMBLE:
+        if RUNS[RUNS_OF_ENSEMBLE[ens][0]].scene_name in families:
+            continue  # a condition of a restitution family: its statistics are the family's tables
         targets.append(f"results/{ens}/ensemble/summary.json")
         targets += [f"results/{ens}/ensemble/figures/{name}.png" for name in ENSEMBLE_FIGURES]
     return targets
