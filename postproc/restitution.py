@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from postproc.ensemble import number_stats, read_realisation
+from postproc.ensemble import number_stats
 from postproc.io.atomic import atomic_write_text
 
 log = logging.getLogger(__name__)
@@ -86,17 +86,33 @@ class RestitutionError(ValueError):
     """Runs that cannot make a restitution table (no projectile outcome)."""
 
 
+def _json(path: Path) -> dict[str, Any]:
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
 def run_row(tables_dir: Path) -> dict[str, Any]:
     """One row of restitution.csv from a run's tables folder (module docstring)."""
-    summary, desc = read_realisation(Path(tables_dir))
-    params = json.loads((Path(tables_dir).parent / "impact" / "run.json").read_text()).get("params", {})
+    tables_dir = Path(tables_dir)
+    if not (tables_dir / "summary.json").is_file():
+        raise RestitutionError(f"{tables_dir}: no summary.json (the run is not analysed)")
+    summary = json.loads((tables_dir / "summary.json").read_text())
+    impact = tables_dir.parent / "impact"
+    info = _json(impact / "run.json")
+    params = info.get("params", {})
     outcome = (summary.get("projectile") or {}).get("outcome")
     if not outcome or outcome.get("class") not in OUTCOMES:
         raise RestitutionError(f"{tables_dir}: summary.json has no projectile outcome (run the projectile analysis)")
-    row: dict[str, Any] = {"run": desc["run"]}
+    run_id = str(info.get("scene_name") or (summary.get("run") or {}).get("scene_name") or tables_dir.parent)
+    row: dict[str, Any] = {"run": run_id}
     for name, (param, _, _) in CONDITION.items():
         row[name] = float(params[param]) if param in params else math.nan
-    row.update({k: desc.get(k) for k in ("realisation", "deposit", "seed_prime", "x_offset_rm")})
+    last = Path(run_id).name
+    row["realisation"] = int(last[2:]) if last.startswith("r=") and last[2:].isdigit() else None
+    # the deposit's path is recorded relative to the impact folder (postproc/io/runinfo.py)
+    deposit = (impact / str(params["DEPOSIT"])).parent if params.get("DEPOSIT") else None
+    row["deposit"] = deposit.name if deposit is not None else None
+    row["seed_prime"] = _json(deposit / "run.json").get("params", {}).get("SEED") if deposit is not None else None
+    row["x_offset_rm"] = _number(params.get("X_OFFSET_RM"))
     row["outcome"] = outcome["class"]
     for name, (key, _, _) in COEFFICIENTS.items():
         row[name] = _number(outcome.get(key))

@@ -165,7 +165,12 @@ def _fake_run(root: Path, v: float, angle: float, k: int, outcome: dict) -> Path
     run_id = f"fam/sweep/speed={v:g}/angle_deg={angle:g}/r={k:03d}"
     impact = root / "results" / run_id / "impact"
     impact.mkdir(parents=True)
-    params = {"V": v, "ANGLE": angle, "SPIN": 0.0, "X_OFFSET_RM": float(k), "DEPOSIT": ""}
+    # the deposit's path relative to the impact folder, as run.json records it
+    deposit = root / "results" / "_deposits" / f"d{k}"
+    deposit.mkdir(parents=True, exist_ok=True)
+    (deposit / "run.json").write_text(json.dumps({"params": {"SEED": 15485863 + k}}))
+    params = {"V": v, "ANGLE": angle, "SPIN": 0.0, "X_OFFSET_RM": float(k),
+              "DEPOSIT": f"../../../../../../_deposits/d{k}/deposit.restart"}
     (impact / "run.json").write_text(json.dumps({"scene_name": run_id, "params": params}))
     tables = impact.parent / "tables"
     tables.mkdir()
@@ -191,6 +196,8 @@ def test_restitution_tables_count_burials_and_never_average_them(tmp_path):
     table, q = restitution(dirs, tmp_path / "out")
     assert len(table) == 5 and list(table["realisation"][:4]) == [1, 2, 3, 4]
     assert table.loc[3, "vx_out"] == -3.0 and math.isnan(table.loc[3, "e_n"])
+    assert list(table["deposit"][:2]) == ["d1", "d2"] and list(table["seed_prime"][:2]) == [15485864, 15485865]
+    assert table.loc[1, "x_offset_rm"] == 2.0 and table.loc[0, "run"] == "fam/sweep/speed=10/angle_deg=30/r=001"
     row = q[(q["speed"] == 10) & (q["angle_deg"] == 30)].iloc[0]
     assert (row["n"], row["n_rebound"], row["n_deflection"], row["n_burial"]) == (4, 2, 1, 1)
     assert row["share_burial"] == pytest.approx(0.25)
