@@ -64,7 +64,9 @@ def _histograms(table: pd.DataFrame, coeff: str, name: str) -> plt.Figure:
             note = " ".join(f"{kind[0].upper()}{int(counts.get(kind, 0))}" for kind in OUTCOMES)
             if not x.size:
                 note += "\n(none defined)" if coeff != "e_t" or a != 0 else "\n(undefined at normal incidence)"
-            ax.text(0.97, 0.95, note, transform=ax.transAxes, ha="right", va="top", fontsize=7)
+            ax.text(0.97, 0.95, note, transform=ax.transAxes, ha="right", va="top", fontsize=7,
+                    bbox={"facecolor": "white", "alpha": 0.8, "linewidth": 0})
+            ax.yaxis.get_major_locator().set_params(integer=True)
             ax.grid(alpha=0.3)
             if i == 0:
                 ax.set_title(_column_label(a, s, spins), fontsize=9)
