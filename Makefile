@@ -52,6 +52,8 @@ docs: setup
 	$(PYTHON) scripts/scene_speedup.py
 	HARD_CASES_JSON=results/hard_cases.json $(PYTHON) -m pytest -q tests/validation/test_hard_cases.py \
 		&& $(PYTHON) scripts/gen_hard_cases_table.py results/hard_cases.json
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --configfile workflows/config/restitution.yaml
+	$(PYTHON) scripts/restitution_docs.py
 	$(PYTHON) scripts/gen_readme.py
 
 clean:
