@@ -56,7 +56,8 @@ import numpy as np
 import pandas as pd
 
 from postproc import rebound
-from postproc.geometry import ImpactPoint
+from postproc.geometry import FREE_FLIGHT_RTOL, ImpactPoint
+from postproc.material import gravity_of
 from postproc.rebound import REBOUND_MAX_ANGLE
 
 log = logging.getLogger(__name__)
@@ -162,17 +163,19 @@ def contact_free(pdf: pd.DataFrame, ek_ref: float | None = None) -> np.ndarray:
     return np.hypot(pdf["fx"].to_numpy(float), pdf["fy"].to_numpy(float)) <= 1e-9 * max(1.0, ref)
 
 
-def emerging_exit(steps: np.ndarray, free: np.ndarray, y_low: np.ndarray, vy: np.ndarray, level: float,
-                  first_touch: int | None, start: int) -> int | None:
+def emerging_exit(free: np.ndarray, y_low: np.ndarray, vy: np.ndarray, level: float,
+                  first_row: int | None) -> int | None:
     """Row of the projectile's exit from the bed: the first row of the first contact-free
-    interval (consecutive free rows) after the first contact in which it *emerges*: its lowest
-    point rises above ``level`` (the surface at the impact point) before it touches anything
-    again, or, for an interval still running at the table's end, it moves up there (the decks'
-    own rebound test, END_ON_REBOUND: free and vy > 0). None if it never emerges. A moment free
-    inside the bed, between two collisions with grains (the bed is elastic: a grain pushed down
-    comes back up), is no exit, whatever the rows' spacing."""
-    after = steps > (steps[first_touch] if first_touch is not None else start)
-    rows = np.flatnonzero(after & free)
+    interval (consecutive free rows from ``first_row``, the first row of the impact, on) in
+    which it *emerges*: its lowest point rises above ``level`` (the surface at the impact point)
+    before it touches anything again, or, for an interval still running at the table's end, it
+    moves up there (the decks' own rebound test, END_ON_REBOUND: a run stopped by it ends in
+    such an interval; a run that must be judged on emergence alone should not stop early). None
+    if it never emerges. A moment free inside the bed, between two collisions with grains (the
+    bed is elastic: a grain pushed down comes back up), is no exit, whatever the rows' spacing."""
+    if first_row is None:
+        return None
+    rows = np.flatnonzero(free & (np.arange(free.size) >= first_row))
     if not rows.size:
         return None
     # split into intervals of consecutive rows
@@ -181,23 +184,40 @@ def emerging_exit(steps: np.ndarray, free: np.ndarray, y_low: np.ndarray, vy: np
         i, k = int(rows[a]), int(rows[b])
         if (y_low[i:k + 1] > level).any():
             return i
-        if k == len(steps) - 1 and vy[k] > 0:
+        if k == free.size - 1 and vy[k] > 0:
             return i
     return None
 
 
+def first_impact_row(pdf: pd.DataFrame, free: np.ndarray, impact_step: int | None, g: float) -> int | None:
+    """Row of the impact: the first row at or after the impact frame ``impact_step``; without it
+    (projectile.txt alone) the first row in contact or whose velocity departs from free flight
+    since the first row (|v - v_ballistic| > FREE_FLIGHT_RTOL |v_0|: a contact shorter than the
+    rows' spacing leaves no contact row). None if the projectile never hits anything."""
+    steps = pdf["step"].to_numpy()
+    if impact_step is not None:
+        rows = np.flatnonzero(steps >= impact_step)
+    else:
+        vx, vy = pdf["vx"].to_numpy(float), pdf["vy"].to_numpy(float)
+        t = pdf["time"].to_numpy(float) - float(pdf["time"].iloc[0])
+        off = np.hypot(vx - vx[0], vy - (vy[0] - g * t))
+        rows = np.flatnonzero(~free | (off > FREE_FLIGHT_RTOL * max(float(np.hypot(vx[0], vy[0])), 1e-12)))
+    return int(rows[0]) if rows.size else None
+
+
 def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int | None,
-                       first_contact: pd.DataFrame | None = None
+                       first_contact: pd.DataFrame | None = None, g: float = 9.81
                        ) -> dict[str, Any]:
     """Classify the projectile's outcome from its table (rows at the snapshot frames), for
     normal and oblique incidence (conventions and coefficients: :mod:`postproc.rebound`).
 
-    The incoming velocity ``v_in`` is the last row before the first impact frame (before the
-    first contact row when the impact frame is unknown: projectile.txt alone); the *exit* is the
-    first row of the first contact-free interval (:func:`contact_free`) after the first contact
-    in which the projectile emerges above the surface level at the impact point (``impact.y``),
-    or which is still running, moving up, at the end of the table (:func:`emerging_exit`);
-    ``v_out`` is its velocity there.
+    The incoming velocity ``v_in`` is the row before the impact row (:func:`first_impact_row`:
+    the first row from the impact frame, or, from projectile.txt alone, the first row in contact
+    or off free flight); the *exit* is the first row of the first contact-free interval
+    (:func:`contact_free`) from the impact row on in which the projectile emerges above the
+    surface level at the impact point (``impact.y``), or which is still running, moving up, at
+    the table's end (:func:`emerging_exit`); ``v_out`` is its velocity there. ``g`` (m/s2) is
+    the run's gravity (the free flight before the impact).
 
     * ``rebound``: at the exit the projectile moves up in the rebound sector (exit elevation
       beta from the surface, forward: ``max(0, 45 - theta_in) < beta < 135`` deg; at normal
@@ -215,18 +235,12 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
     touched (``first_grain``, ``first_grain_dx`` (m), ``first_grain_offset_deg``, from the
     ``first_contact`` table).
     """
-    steps = pdf["step"].to_numpy()
     vx, vy = pdf["vx"].to_numpy(float), pdf["vy"].to_numpy(float)
     om = pdf["omega"].to_numpy(float) if "omega" in pdf else np.zeros(len(pdf))
     ek = pdf["ek"].to_numpy(float)
     free = contact_free(pdf)
-    start = impact_step if impact_step is not None else steps[0]
-    touched = np.flatnonzero((steps >= start) & ~free)  # the first contact: from the impact frame on
-    if impact_step is not None:
-        before = np.flatnonzero(steps < impact_step)
-        i_in = int(before[-1]) if before.size else 0
-    else:
-        i_in = max(int(touched[0]) - 1, 0) if touched.size else 0
+    first_row = first_impact_row(pdf, free, impact_step, g)
+    i_in = max(first_row - 1, 0) if first_row is not None else 0
     out: dict[str, Any] = {"class": None, "restitution_normal": None, "restitution_tangential": None,
                            "restitution_energy": None, "restitution_energy_translational": None,
                            "rebound_angle_deg": None, "rebound_time": None,
@@ -243,8 +257,7 @@ def projectile_outcome(pdf: pd.DataFrame, impact: ImpactPoint, impact_step: int 
                                         "before the run ends; else deflection"}
     # the exit: the first row of the first contact-free interval after the first contact in
     # which the projectile emerges from the bed (:func:`emerging_exit`)
-    j = emerging_exit(steps, free, pdf["y_low"].to_numpy(float), vy, impact.y,
-                      int(touched[0]) if touched.size else None, start)
+    j = emerging_exit(free, pdf["y_low"].to_numpy(float), vy, impact.y, first_row)
     is_rebound = False
     if j is not None:
         v_in = np.array([vx[i_in], vy[i_in]])
@@ -406,7 +419,8 @@ def summarise(cdf: pd.DataFrame | None, sdf: pd.DataFrame | None, pdf: pd.DataFr
         out["openings"] = openings_summary(sdf)
     if pdf is not None and len(pdf):
         out["projectile"] = _projectile_summary(pdf, impact, impact_step)
-        out["projectile"]["outcome"] = projectile_outcome(pdf, impact, impact_step, first_contact)
+        out["projectile"]["outcome"] = projectile_outcome(pdf, impact, impact_step, first_contact,
+                                                          gravity_of(params))
     if sdf is not None and "e_total" in sdf:
         out["energy"] = _energy_summary(sdf, params)
     out["units"] = summary_units(out)

@@ -20,6 +20,7 @@ base: projectile
 description: "tiny restitution family (test)"
 numerics:
   t_end: 0.1
+  end_on_rebound: false
   dump_every: 10
 ensemble:
   realisations: 2

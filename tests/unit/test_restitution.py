@@ -128,13 +128,16 @@ def test_a_rebound_from_the_bottom_of_its_crater():
     assert out["class"] == "rebound" and out["restitution_normal"] == pytest.approx(0.3)
 
 
-def test_free_and_moving_up_when_the_run_ends_is_an_exit():
+def test_free_and_moving_up_when_the_table_ends_is_an_exit():
     # the decks end a run once the projectile is free and moving up (END_ON_REBOUND): still in
-    # its crater at the last row, the exit is that interval's first row; sideways: a deflection
-    rows = [(0, 0.0, -20.0, 0, 1.6), (1, 0.0, -2.0, 1, 1.3), (2, -5.0, 0.75, 0, 1.3), (3, -5.0, 0.7, 0, 1.31)]
-    out = projectile_outcome(_pdf(rows), IMPACT, 1)
+    # its crater at the last row, the exit is that interval's first row; sideways: a deflection.
+    # Moving down at the end, it is no exit: a burial
+    def rows(vy):
+        return [(0, 0.0, -20.0, 0, 1.6), (1, 0.0, -2.0, 1, 1.3), (2, -5.0, vy, 0, 1.3), (3, -5.0, vy, 0, 1.31)]
+    out = projectile_outcome(_pdf(rows(0.75)), IMPACT, 1)
     assert out["class"] == "deflection" and out["exit_time"] == 2.0
     assert out["exit_angle_deg"] == pytest.approx(math.degrees(math.atan2(5.0, 0.75)))
+    assert projectile_outcome(_pdf(rows(-0.5)), IMPACT, 1)["class"] == "burial"
 
 
 def test_never_emerging_is_a_burial_without_coefficients():
@@ -143,21 +146,39 @@ def test_never_emerging_is_a_burial_without_coefficients():
     out = projectile_outcome(_pdf(rows), IMPACT, 1)
     assert out["class"] == "burial"
     assert out["restitution_normal"] is None and out["v_out"] is None
-    assert emerging_exit(np.arange(5), np.array([1, 0, 1, 0, 1], bool), np.array([1.1, 0.7, 0.7, 0.6, 0.55]),
-                         np.array([-5.0, -1.0, 0.3, 0.0, -0.1]), 1.0, 1, 0) is None
+    assert emerging_exit(np.array([1, 0, 1, 0, 1], bool), np.array([1.1, 0.7, 0.7, 0.6, 0.55]),
+                         np.array([-5.0, -1.0, 0.3, 0.0, -0.1]), 1.0, 1) is None
 
 
-def test_projectile_txt_alone_finds_the_exit_from_the_contact_force():
-    # n_contacts unknown (-1): free where the contact force (gravity excluded) vanishes; no
-    # impact frame known: v_in is the row before the first contact
-    df = _pdf([(0, 0.0, -10.0, -1, 1.6), (1, 0.0, -10.01, -1, 1.55), (2, 0.0, -1.0, -1, 1.4),
-               (3, 1.0, 3.0, -1, 1.6)])
-    df["fx"] = [0.0, 0.0, 3.0, 0.0]
-    df["fy"] = [0.0, 0.0, 500.0, 0.0]
-    out = projectile_outcome(df, IMPACT, None)
+def _txt(rows, force):
+    # projectile.txt alone: n_contacts unknown (-1), the contact force (gravity excluded) instead
+    df = _pdf([(s, vx, vy, -1, y) for s, vx, vy, y in rows])
+    df["fx"] = 0.0
+    df["fy"] = force
+    return df
+
+
+def test_projectile_txt_alone_finds_the_impact_and_the_exit():
+    # free flight under g = 9.81 (time = step): row 1 is ballistic, row 2 in contact (force),
+    # row 3 free and up: v_in is row 1, the last row of free flight
+    g = 9.81
+    df = _txt([(0, 0.0, -10.0, 1.6), (1, 0.0, -10.0 - g, 1.55), (2, 0.0, -1.0, 1.4), (3, 1.0, 3.0, 1.6)],
+              [0.0, 0.0, 500.0, 0.0])
+    out = projectile_outcome(df, IMPACT, None, g=g)
     assert out["class"] == "rebound"
-    assert out["v_in"] == [0.0, -10.01]
-    assert out["restitution_normal"] == pytest.approx(3.0 / 10.01)
+    assert out["v_in"] == [0.0, pytest.approx(-10.0 - g)]
+    assert out["restitution_normal"] == pytest.approx(3.0 / (10.0 + g))
+
+
+def test_a_contact_between_two_rows_is_still_the_impact():
+    # the first contact starts and ends between rows 1 and 2 (no contact row): row 2's velocity
+    # is off free flight, so it is the impact row, v_in is row 1 and row 2 already the exit
+    g = 9.81
+    df = _txt([(0, 0.0, -10.0, 1.6), (1, 0.0, -10.0 - g, 1.55), (2, 1.0, 3.0, 1.6), (3, 1.0, 3.0 - g, 1.7)],
+              [0.0, 0.0, 0.0, 0.0])
+    out = projectile_outcome(df, IMPACT, None, g=g)
+    assert out["class"] == "rebound" and out["exit_time"] == 2.0
+    assert out["v_in"] == [0.0, pytest.approx(-10.0 - g)]
 
 
 # ------------------------------------------------------------------ tables and figures
