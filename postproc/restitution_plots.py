@@ -129,7 +129,7 @@ def _outcomes(quantiles: pd.DataFrame, name: str) -> plt.Figure:
     ax.set_xticklabels(labels, fontsize=7)
     ax.set_ylabel("share of the realisations (-)")
     ax.set_ylim(0, 1)
-    ax.set_title(f"Outcome of the first exit from contact ({int(q['n'].min())}-{int(q['n'].max())} runs "
+    ax.set_title(f"Outcome at the exit from the bed ({int(q['n'].min())}-{int(q['n'].max())} runs "
                  "per condition)", fontsize=10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.text(0.99, 0.005, name, ha="right", va="bottom", fontsize=7, color="grey")
