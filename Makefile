@@ -59,6 +59,8 @@ docs: setup
 	cp results/paper-ensemble/ensemble/reproduction.md docs/reproduction_ensemble.md
 	HARD_CASES_JSON=results/hard_cases.json $(PYTHON) -m pytest -q tests/validation/test_hard_cases.py \
 		&& $(PYTHON) scripts/gen_hard_cases_table.py results/hard_cases.json
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --configfile workflows/config/restitution.yaml
+	$(PYTHON) scripts/restitution_docs.py
 	$(PYTHON) scripts/gen_readme.py
 
 clean:
