@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from conftest import snakemake
-from postproc.scene import deposit_key, load_scene
+from postproc.scene import deposit_key, list_scenes, load_scene
 
 SCENE_DIR = Path(__file__).resolve().parents[2] / "workflows" / "scenes"
 
@@ -58,7 +58,9 @@ def test_lint_is_clean(workflow_copy: Path) -> None:
 def test_unknown_scene_is_refused_before_anything_runs(workflow_copy: Path) -> None:
     proc = snakemake(workflow_copy, "-n", "--cores", "1", "--config", "scenes=nosuchscene")
     assert proc.returncode != 0
-    assert "workflows/scenes/nosuchscene.yaml: no such scene file; known scenes: demo, paper" in proc.stderr
+    known = ", ".join(list_scenes(workflow_copy / "workflows" / "scenes"))
+    assert {"demo", "paper"} <= set(known.split(", "))
+    assert f"workflows/scenes/nosuchscene.yaml: no such scene file; known scenes: {known}" in proc.stderr
     assert "Traceback" not in proc.stderr
 
 

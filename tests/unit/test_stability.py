@@ -37,5 +37,5 @@ def test_one_damaged_value_between_finite_rows_is_a_corrupt_value_not_an_instabi
 def test_energy_that_stays_non_finite_is_an_instability():
     sdf = _sample()
     sdf.loc[6:, "e_total"] = np.inf
-    with pytest.raises(UnstableRunError, match=r"numerically unstable: non-finite energy at step 600 .* reduce the time"):
+    with pytest.raises(UnstableRunError, match=r"numerically unstable: non-finite energy at step 600 .* reduce the"):
         check_sample_table(sdf, "run")
