@@ -25,6 +25,18 @@ include: "workflows/rules/accuracy.smk"
 include: "workflows/rules/vtk.smk"
 
 
+# cheap steps (seconds, little memory) run in the Snakemake process itself under a cluster
+# executor (workflows/profiles/slurm) instead of waiting in the queue for a job of their own
+localrules:
+    all,
+    figures,
+    sweep_table,
+    reproduction,
+    accuracy_manifest,
+    accuracy_report,
+    accuracy,
+
+
 rule all:
     default_target: True
     input:

@@ -5,6 +5,9 @@ A deck is run from the project root (its ``include`` lines are relative to it) a
     stdbuf -o0 -e0 [mpirun --allow-run-as-root -np N] liggghts -echo none -log none \
         -in DECK -var OUT DIR -var NAME VALUE ...
 
+or, with an MPI launcher of the cluster (``mpi="srun"``: the SLURM executor plugin's ``mpi``
+resource, workflows/profiles/slurm), ``stdbuf -o0 -e0 srun -n N liggghts ...``.
+
 ``stdbuf`` keeps LIGGGHTS's error text when MPI aborts (Open MPI kills the process before its
 buffers are flushed); ``-log none`` stops LIGGGHTS from writing ``log.liggghts`` into the
 current folder before the deck's own ``log ${OUT}/log.liggghts`` line takes over.
@@ -50,7 +53,7 @@ def var_args(variables: Mapping[str, Any]) -> str:
 
 def liggghts_argv(deck: str | Path, variables: Mapping[str, Any] | None = None, *,
                   out: str | Path | None = None, ranks: int = 1, stdbuf: bool = True,
-                  echo: str = "none") -> list[str]:
+                  echo: str = "none", mpi: str | None = None) -> list[str]:
     """Argument vector of one LIGGGHTS run.
 
     Parameters
@@ -62,16 +65,23 @@ def liggghts_argv(deck: str | Path, variables: Mapping[str, Any] | None = None, 
     out : str or Path, optional
         Output folder of the run (``-var OUT``), put first.
     ranks : int
-        MPI ranks; ``mpirun`` is used only for more than one.
+        MPI ranks; ``mpirun`` is used only for more than one (unless ``mpi`` is given).
     stdbuf : bool
         Unbuffered stdout/stderr (``stdbuf -o0 -e0``), so an MPI abort keeps the error text.
     echo : str
         LIGGGHTS ``-echo`` mode.
+    mpi : str, optional
+        A launcher command of the cluster instead of ``mpirun`` (``srun``, ``srun --mpi=pmix``):
+        always used, as ``MPI -n RANKS``, for any number of ranks.
     """
     if int(ranks) < 1:
         raise ValueError(f"ranks must be >= 1, got {ranks}")
     argv: list[str] = ["stdbuf", "-o0", "-e0"] if stdbuf else []
-    if int(ranks) > 1:
+    if mpi is not None and not shlex.split(mpi):
+        raise ValueError("mpi must name a launcher (such as srun), got an empty string")
+    if mpi is not None:
+        argv += shlex.split(mpi) + ["-n", str(int(ranks))]
+    elif int(ranks) > 1:
         argv += [MPIRUN, "--allow-run-as-root", "-np", str(int(ranks))]
     argv += [LIGGGHTS, "-echo", echo, "-log", "none", "-in", str(deck)]
     if out is not None:
@@ -80,9 +90,9 @@ def liggghts_argv(deck: str | Path, variables: Mapping[str, Any] | None = None, 
     return argv
 
 
-def prefix_shell(ranks: int = 1) -> str:
-    """The launcher part alone (``stdbuf ... [mpirun ...] liggghts -echo none -log none``)."""
-    return shlex.join(liggghts_argv("X", ranks=ranks)[:-2])
+def prefix_shell(ranks: int = 1, mpi: str | None = None) -> str:
+    """The launcher part alone (``stdbuf ... [mpirun ...|MPI -n RANKS] liggghts -echo none -log none``)."""
+    return shlex.join(liggghts_argv("X", ranks=ranks, mpi=mpi)[:-2])
 
 
 def missing_tools(ranks: int = 1) -> list[str]:

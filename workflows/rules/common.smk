@@ -115,8 +115,16 @@ wildcard_constraints:
     scene=SCENE_PATTERN,
 
 
-def liggghts_command(wildcards, threads):
-    """The launcher of postproc.liggghts (stdbuf, mpirun for more than one rank, -log none)."""
+def liggghts_command(wildcards, threads, resources=None):
+    """The launcher of postproc.liggghts (stdbuf, mpirun for more than one rank, -log none).
+
+    Ranks are the rule's threads (config ``ranks`` for impact), run with ``mpirun`` -- unless the
+    job has the SLURM executor plugin's MPI resources (workflows/profiles/slurm): then
+    ``{resources.mpi} -n {resources.tasks}`` (``srun -n 4``), the ranks being the job's SLURM tasks
+    (``sbatch --ntasks``) rather than an mpirun inside a one-task job."""
+    mpi = resources.get("mpi") if resources is not None else None
+    if mpi:
+        return prefix_shell(int(resources.get("tasks", 1)), mpi=str(mpi))
     return prefix_shell(int(threads))
 
 
