@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine (both idempotent):
 #   make demo   set up, then run the demo scene end to end (results/demo/)
-#   make test   set up, then run the test suite (make test-fast: the fast tier only)
+#   make test   set up (with SLURM for its test, where root), then run the test suite (make test-fast: the fast tier only)
 SNAKEMAKE := .venv/bin/snakemake
 PYTHON := .venv/bin/python
 CORES ?= 2
@@ -15,8 +15,11 @@ demo: setup
 paper: setup
 	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper
 
+# scripts/slurm_setup.sh installs SLURM for tests/integration/test_slurm.py where it can (root and
+# apt-get); there the test must then run (REQUIRE_SLURM=1: a cluster that does not start fails it),
+# elsewhere it is skipped with the reason
 test: setup
-	$(PYTHON) -m pytest $(PYTEST_ARGS)
+	if bash scripts/slurm_setup.sh; then export REQUIRE_SLURM=1; fi; $(PYTHON) -m pytest $(PYTEST_ARGS)
 
 # the fast tier: unit tests on hand-made data, no LIGGGHTS, no Snakemake (under 30 s)
 test-fast: setup

@@ -23,7 +23,6 @@ import re
 import shutil
 import socket
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Iterator
@@ -52,9 +51,7 @@ RANKS = 2  # the plugin wants tasks > 1 for an MPI job
 
 
 def _why_no_slurm() -> str | None:
-    """Why a SLURM cluster cannot be started here, or None."""
-    if os.geteuid() != 0:
-        return "not root: slurmd must be root to start jobs (run the suite as root, as CI does)"
+    """Why a SLURM cluster cannot be started here (root, but something missing), or None."""
     missing = [tool for tool in DAEMONS + CLIENTS if shutil.which(tool) is None]
     if missing:
         return f"{', '.join(missing)} not installed: run scripts/slurm_setup.sh (Debian: slurm-wlm, munge)"
@@ -145,16 +142,19 @@ class Cluster:
     def __init__(self, root: Path) -> None:
         self.root = root
         self.conf = root / "slurm.conf"
-        bin_dir = root / "bin"
-        bin_dir.mkdir(mode=0o755)
-        for tool in CLIENTS + ("sacct", "sacctmgr", "sshare"):
-            if shutil.which(tool):
-                wrapper = bin_dir / tool
-                wrapper.write_text(CLIENT_WRAPPER.format(conf=self.conf, tool=shutil.which(tool)))
-                wrapper.chmod(0o755)
-        self.env = {**os.environ, "SLURM_CONF": str(self.conf), "PATH": f"{bin_dir}:{os.environ['PATH']}"}
+        self.bin = root / "bin"
+        self.env = {**os.environ, "SLURM_CONF": str(self.conf), "PATH": f"{self.bin}:{os.environ['PATH']}"}
         self.procs: dict[str, subprocess.Popen] = {}
         self.memory_mb = 0  # the node's RealMemory
+
+    def write_clients(self) -> None:
+        """The :data:`CLIENT_WRAPPER` of each SLURM command, in ``bin/``."""
+        self.bin.mkdir(mode=0o755)
+        for tool in CLIENTS + ("sacct", "sacctmgr", "sshare"):
+            if shutil.which(tool):
+                wrapper = self.bin / tool
+                wrapper.write_text(CLIENT_WRAPPER.format(conf=self.conf, tool=shutil.which(tool)))
+                wrapper.chmod(0o755)
 
     def run(self, *argv: str, timeout: float = 30) -> subprocess.CompletedProcess:
         return subprocess.run(argv, env=self.env, capture_output=True, text=True, timeout=timeout)
@@ -213,14 +213,17 @@ class Cluster:
 @pytest.fixture
 def slurm_cluster() -> Iterator[Cluster]:
     """A one-node SLURM cluster on this machine, torn down at the end (see the module doc)."""
+    if os.geteuid() != 0:
+        pytest.skip("not root: slurmd must be root to start jobs (run the suite as root, as CI does)")
     reason = _why_no_slurm()
     if reason:
-        pytest.skip(reason)
+        _not_started(reason)
     # munged wants every folder above its socket searchable by all: not pytest's tmp_path (0700)
     root = Path(tempfile.mkdtemp(prefix="granular-slurm-"))
     root.chmod(0o755)
     cluster = Cluster(root)
     try:
+        cluster.write_clients()
         for sub, mode in (("run", 0o755), ("munge", 0o700), ("state", 0o700), ("spool", 0o755), ("log", 0o755)):
             (root / sub).mkdir(mode=mode)
             (root / sub).chmod(mode)
@@ -345,11 +348,13 @@ def test_profile_gives_impact_srun_ranks_and_local_runs_keep_mpirun(tmp_path: Pa
     proc = snakemake(wf, "-n", "-p", "--cores", "2", *cfg, "--config", "ranks=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
-    assert out.count("stdbuf -o0 -e0 mpirun --allow-run-as-root -np 2 liggghts -echo none -log none -in decks/impact.lig") == 2
+    mpirun = "stdbuf -o0 -e0 mpirun --allow-run-as-root -np 2 liggghts -echo none -log none -in decks/impact.lig"
+    assert out.count(mpirun) == 2, out[-3000:]
     assert "srun -n" not in out
 
 
-def test_a_sweep_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cluster, tmp_path: Path) -> None:
+def test_a_sweep_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cluster, tmp_path: Path,
+                                                              monkeypatch: pytest.MonkeyPatch) -> None:
     config = tmp_path / "sweep.yaml"
     config.write_text(SWEEP)
     local = copy_workflow(tmp_path / "local")
@@ -357,11 +362,11 @@ def test_a_sweep_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cl
     assert proc.returncode == 0, proc.stderr[-3000:]
 
     wf = copy_workflow(tmp_path / "slurm")
+    for name in ("SLURM_CONF", "PATH"):  # this cluster's clients (SLURM_CONF, CLIENT_WRAPPER)
+        monkeypatch.setenv(name, slurm_cluster.env[name])
+    profile = _test_profile(wf, tmp_path / "profile", slurm_cluster.memory_mb)
     start = time.monotonic()
-    proc = subprocess.run(
-        [sys.executable, "-m", "snakemake", "--directory", str(wf), "--configfile", str(config),
-         "--profile", str(_test_profile(wf, tmp_path / "profile", slurm_cluster.memory_mb))],
-        cwd=wf, env=slurm_cluster.env, capture_output=True, text=True, timeout=900)
+    proc = snakemake(wf, "--profile", str(profile), "--configfile", str(config), timeout=900)
     elapsed = time.monotonic() - start
     assert proc.returncode == 0, f"{proc.stderr[-4000:]}\n{_job_logs(wf)}\n{slurm_cluster.logs()}"
     print(f"snakemake through SLURM: {elapsed:.0f} s")
