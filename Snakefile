@@ -32,6 +32,7 @@ localrules:
     all,
     figures,
     sweep_table,
+    ensemble,
     reproduction,
     accuracy_manifest,
     accuracy_report,

@@ -2,11 +2,12 @@
 
 The fixture :func:`slurm_cluster` starts ``munged``, ``slurmctld -D`` and ``slurmd -D`` as its
 own child processes, with a minimal ``slurm.conf`` (no accounting database) and every key,
-state, spool and log file in one temporary folder, and stops them at the end. A small sweep of
-the projectile scene then goes through ``snakemake --profile workflows/profiles/slurm``; its
-tables must equal those of a local run of the same config, each job must have been a SLURM job
-(the plugin's job logs, ``scontrol show job``), and each impact must have run as two MPI ranks
-started by ``srun`` from the plugin's ``mpi``/``tasks`` resources.
+state, spool and log file in one temporary folder, and stops them at the end. A 2-realisation
+ensemble of the projectile scene then goes through ``snakemake --profile`` (the workflow's
+profile, fitted to the one node: :func:`_test_profile`); its tables must equal those of a local
+run, each job must have been a SLURM job (the plugin's job logs, ``scontrol show job``), and
+each impact must have run as two MPI ranks started by ``srun`` from the plugin's ``mpi``/``tasks``
+resources. About two and a half minutes on 2 cores, most of it the plugin's status polling.
 
 Needs root and Debian's slurm-wlm, munge and libpmix-dev (scripts/slurm_setup.sh, called by
 ``make test`` where it can install); elsewhere skipped with the reason. Set REQUIRE_SLURM=1
@@ -38,15 +39,16 @@ pytestmark = pytest.mark.slow
 
 DAEMONS = ("munged", "slurmctld", "slurmd", "slurmstepd")
 CLIENTS = ("sbatch", "squeue", "sinfo", "srun", "scontrol", "scancel")
-#: A sweep of the projectile-only scene: one shared deposit, two impacts (files mode: rule
-#: impact, then analyse) and the sweep table (a local rule): a few seconds each.
-SWEEP = """\
-scenes: [projectile]
-sweeps:
-  projectile:
-    impact.speed: [15.0, 20.0]
+#: An ensemble of the projectile-only scene: two realisations (impact points 1 Rm apart) on one
+#: shared deposit, two impacts (files mode: rule impact, then analyse) and the ensemble's
+#: statistics (a local rule): a few seconds each.
+ENSEMBLE = """\
+base: projectile
+description: "two realisations of the projectile rebound (tests/integration/test_slurm.py)"
+ensemble: {realisations: 2, vary: impact_point, x_span_rm: 4.0}
 """
-SPEEDS = (15, 20)
+SCENE = "projectile-ens"
+REALISATIONS = ("r=001", "r=002")
 RANKS = 2  # the plugin wants tasks > 1 for an MPI job
 
 
@@ -272,10 +274,15 @@ def _test_profile(workdir: Path, dest: Path, memory_mb: int) -> Path:
     return dest
 
 
+#: The one number of the tables that is a measurement of this machine, not of the run: the
+#: impact's wall time (ensemble statistics list it per realisation).
+TIMINGS = ("wall_time_s",)
+
+
 def _normalised(value, root: Path):
-    """``value`` (JSON-like) with the run's own folder written as ``<root>``."""
+    """``value`` (JSON-like) with the run's own folder written as ``<root>``, :data:`TIMINGS` left out."""
     if isinstance(value, dict):
-        return {k: _normalised(v, root) for k, v in value.items()}
+        return {k: _normalised(v, root) for k, v in value.items() if k not in TIMINGS}
     if isinstance(value, list):
         return [_normalised(v, root) for v in value]
     if isinstance(value, str):
@@ -284,23 +291,32 @@ def _normalised(value, root: Path):
 
 
 def _tables(workdir: Path) -> dict[str, object]:
-    """Every table of the sweep (summary.json, Parquet tables with their attrs, summary.csv)."""
-    found = {}
-    for path in sorted((workdir / "results" / "projectile").rglob("tables/*")):
+    """Every table of the ensemble: each realisation's (summary.json, Parquet tables and their
+    attrs) and the ensemble's statistics (summary.json, realisations.csv, any Parquet table)."""
+    found: dict[str, object] = {}
+    results = workdir / "results" / SCENE
+    paths = sorted(results.glob("realisations/*/tables/*")) + sorted((results / "ensemble").glob("*"))
+    for path in paths:
         key = str(path.relative_to(workdir))
         if path.suffix == ".json":
             found[key] = _normalised(json.loads(path.read_text()), workdir)
+        elif path.suffix == ".csv":
+            frame = pd.read_csv(path)
+            assert not frame.empty, path
+            found[key] = frame.drop(columns=[c for c in TIMINGS if c in frame])
         elif path.suffix == ".parquet":
             frame = pd.read_parquet(path)
             found[key] = frame
             found[f"{key} attrs"] = _normalised(frame.attrs, workdir)
-    found["sweep/summary.csv"] = (workdir / "results/projectile/sweep/summary.csv").read_text()
     return found
 
 
 def _assert_same_tables(local: dict, slurm: dict) -> None:
     assert sorted(local) == sorted(slurm)
-    assert any(k.endswith(".parquet") for k in local) and any(k.endswith("summary.json") for k in local)
+    for realisation in REALISATIONS:
+        for table in ("projectile.parquet", "summary.json"):
+            assert f"results/{SCENE}/realisations/{realisation}/tables/{table}" in local, sorted(local)
+    assert f"results/{SCENE}/ensemble/summary.json" in local and f"results/{SCENE}/ensemble/realisations.csv" in local
     for key, want in local.items():
         got = slurm[key]
         if isinstance(want, pd.DataFrame):
@@ -331,21 +347,26 @@ def _job_record(cluster: Cluster, job_id: str) -> dict[str, str]:
 
 
 # ------------------------------------------------------------------ tests
+def _ensemble_copy(dest: Path) -> Path:
+    """A copy of the workflow with the scene :data:`ENSEMBLE` (as ``SCENE``)."""
+    wf = copy_workflow(dest)
+    (wf / "workflows" / "scenes" / f"{SCENE}.yaml").write_text(ENSEMBLE)
+    return wf
+
+
 def test_profile_gives_impact_srun_ranks_and_local_runs_keep_mpirun(tmp_path: Path) -> None:
     """Dry runs (no cluster needed): under the profile each impact is ``srun -n <tasks>`` in a
     job of that many tasks and the deposit stays serial; without it nothing changed (mpirun
     for ranks > 1, plain liggghts for 1)."""
-    wf = copy_workflow(tmp_path / "wf")
-    (tmp_path / "sweep.yaml").write_text(SWEEP)
-    cfg = ("--configfile", str(tmp_path / "sweep.yaml"))
-    proc = snakemake(wf, "--profile", "workflows/profiles/slurm", "-n", "-p", *cfg)
+    wf = _ensemble_copy(tmp_path / "wf")
+    proc = snakemake(wf, "--profile", "workflows/profiles/slurm", "-n", "-p", "--config", f"scenes={SCENE}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
     assert out.count("stdbuf -o0 -e0 srun -n 4 liggghts -echo none -log none -in decks/impact.lig") == 2, out[-3000:]
-    assert "stdbuf -o0 -e0 liggghts -echo none -log none -in decks/deposit.lig" in out
+    assert out.count("stdbuf -o0 -e0 liggghts -echo none -log none -in decks/deposit.lig") == 1
     assert "mpirun --allow" not in out
     assert re.search(r"resources: .*runtime=720, mpi=srun, tasks=4", out), out[-3000:]
-    proc = snakemake(wf, "-n", "-p", "--cores", "2", *cfg, "--config", "ranks=2")
+    proc = snakemake(wf, "-n", "-p", "--cores", "2", "--config", f"scenes={SCENE}", "ranks=2")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout + proc.stderr
     mpirun = "stdbuf -o0 -e0 mpirun --allow-run-as-root -np 2 liggghts -echo none -log none -in decks/impact.lig"
@@ -353,20 +374,18 @@ def test_profile_gives_impact_srun_ranks_and_local_runs_keep_mpirun(tmp_path: Pa
     assert "srun -n" not in out
 
 
-def test_a_sweep_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cluster, tmp_path: Path,
-                                                              monkeypatch: pytest.MonkeyPatch) -> None:
-    config = tmp_path / "sweep.yaml"
-    config.write_text(SWEEP)
-    local = copy_workflow(tmp_path / "local")
-    proc = snakemake(local, "--cores", "2", "--configfile", str(config))
+def test_an_ensemble_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cluster, tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    local = _ensemble_copy(tmp_path / "local")
+    proc = snakemake(local, "--cores", "2", "--config", f"scenes={SCENE}")
     assert proc.returncode == 0, proc.stderr[-3000:]
 
-    wf = copy_workflow(tmp_path / "slurm")
+    wf = _ensemble_copy(tmp_path / "slurm")
     for name in ("SLURM_CONF", "PATH"):  # this cluster's clients (SLURM_CONF, CLIENT_WRAPPER)
         monkeypatch.setenv(name, slurm_cluster.env[name])
     profile = _test_profile(wf, tmp_path / "profile", slurm_cluster.memory_mb)
     start = time.monotonic()
-    proc = snakemake(wf, "--profile", str(profile), "--configfile", str(config), timeout=900)
+    proc = snakemake(wf, "--profile", str(profile), "--config", f"scenes={SCENE}", timeout=900)
     elapsed = time.monotonic() - start
     assert proc.returncode == 0, f"{proc.stderr[-4000:]}\n{_job_logs(wf)}\n{slurm_cluster.logs()}"
     print(f"snakemake through SLURM: {elapsed:.0f} s")
@@ -377,7 +396,7 @@ def test_a_sweep_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cl
     # every job but the local rules was a SLURM job, completed, with the plugin's log
     logs = _slurm_logs(wf)
     assert {rule: len(paths) for rule, paths in logs.items()} == {"deposit": 1, "impact": 2, "analyse": 2}, logs
-    assert "sweep_table" not in logs and "all" not in logs  # localrules
+    assert (wf / "results" / SCENE / "ensemble" / "summary.json").is_file()  # rule ensemble: local
     for rule, paths in logs.items():
         for path in paths:
             record = _job_record(slurm_cluster, path.stem)
@@ -386,8 +405,8 @@ def test_a_sweep_through_slurm_gives_the_tables_of_a_local_run(slurm_cluster: Cl
             # the impact: one job of RANKS tasks (sbatch --ntasks), not one task running mpirun
             assert int(record["NumTasks"]) == (RANKS if rule == "impact" else 1), (rule, record)
     # ... whose LIGGGHTS ran as RANKS MPI ranks started by srun, not mpirun
-    for speed in SPEEDS:
-        log = (wf / f"results/projectile/sweep/speed={speed}/impact/liggghts.log").read_text()
+    for realisation in REALISATIONS:
+        log = (wf / f"results/{SCENE}/realisations/{realisation}/impact/liggghts.log").read_text()
         assert f"{RANKS} by 1 by 1 MPI processor grid" in log, log[-2000:]
-        local_log = (local / f"results/projectile/sweep/speed={speed}/impact/liggghts.log").read_text()
+        local_log = (local / f"results/{SCENE}/realisations/{realisation}/impact/liggghts.log").read_text()
         assert "1 by 1 by 1 MPI processor grid" in local_log

@@ -27,8 +27,9 @@
 # of impact below. If your cluster's srun needs the PMI type, set mpi: "srun --mpi=pmix".
 # The deposit stays serial (1 task), like on a workstation: the same deposit either way.
 #
-# Cheap steps (all, figures, sweep_table, reproduction, accuracy_manifest/report) run on the
-# login node: `localrules:` in the Snakefile, so they are local for every cluster executor.
+# Cheap steps (all, figures, sweep_table, ensemble, reproduction, accuracy_manifest/report) run
+# on the login node: `localrules:` in the Snakefile (a profile cannot declare them), so they
+# are local under every cluster executor; they read tables and draw figures (seconds).
 executor: slurm
 jobs: 50
 latency-wait: 60           # [s] the shared file system may show a job's outputs late
