@@ -7,7 +7,7 @@ ensemble of the projectile scene then goes through ``snakemake --profile`` (the 
 profile, fitted to the one node: :func:`_test_profile`); its tables must equal those of a local
 run, each job must have been a SLURM job (the plugin's job logs, ``scontrol show job``), and
 each impact must have run as two MPI ranks started by ``srun`` from the plugin's ``mpi``/``tasks``
-resources. About two and a half minutes on 2 cores, most of it the plugin's status polling.
+resources. About a minute and a half on 2 cores, most of it the plugin's status polling.
 
 Needs root and Debian's slurm-wlm, munge and libpmix-dev (scripts/slurm_setup.sh, called by
 ``make test`` where it can install); elsewhere skipped with the reason. Set REQUIRE_SLURM=1
@@ -39,12 +39,16 @@ pytestmark = pytest.mark.slow
 
 DAEMONS = ("munged", "slurmctld", "slurmd", "slurmstepd")
 CLIENTS = ("sbatch", "squeue", "sinfo", "srun", "scontrol", "scancel")
-#: An ensemble of the projectile-only scene: two realisations (impact points 1 Rm apart) on one
-#: shared deposit, two impacts (files mode: rule impact, then analyse) and the ensemble's
-#: statistics (a local rule): a few seconds each.
+#: An ensemble of the projectile-only scene on a smaller sample (16 Rm x 8 Rm, as in
+#: test_ensemble_workflow.py): two realisations (impact points 1 Rm apart) on one shared deposit,
+#: two impacts (files mode: rule impact, then analyse; each ends at the rebound) and the
+#: ensemble's statistics (a local rule). Each job takes seconds; a SLURM stage about 12-33 s,
+#: the plugin's status polling (1 s, then 10 s more each time nothing has finished).
 ENSEMBLE = """\
 base: projectile
-description: "two realisations of the projectile rebound (tests/integration/test_slurm.py)"
+description: "two realisations of the projectile rebound on a small sample (tests/integration/test_slurm.py)"
+sample: {length_rm: 16, depth_rm: 8}
+deposition: {t_min: 0.3, t_max: 3.0}
 ensemble: {realisations: 2, vary: impact_point, x_span_rm: 4.0}
 """
 SCENE = "projectile-ens"
