@@ -12,6 +12,11 @@
 # Other plugin settings are options (`snakemake --help`, section slurm), as keys here, such as
 #   slurm-status-command: squeue     # where sacct has no accounting database behind it
 #   slurm-keep-successful-logs: true # the job logs are in .snakemake/slurm_logs/rule_<RULE>/
+# The cluster's slurm.conf must be found without SLURM_CONF (/etc/slurm, or configless): inside
+# a job the jobstep plugin runs srun and the rule with every SLURM_* variable but the job's
+# identity removed (as in snakemake-executor-plugin-slurm issue #164).
+# A value given on the command line (--set-resources, --default-resources, --set-threads)
+# replaces that key's whole list here, not one entry of it.
 #
 # Resources: runtime [min], mem_mb [MB] per job; CPUs per task are the rule's threads
 # (set-threads; the plugin's cpus_per_task resource overrides them). They are generous for the
@@ -25,7 +30,8 @@
 # instead of an mpirun inside a one-task job; config `ranks` (threads) is not used under this
 # profile. The plugin wants tasks > 1 for an MPI job: for serial impacts remove mpi and tasks
 # of impact below. If your cluster's srun needs the PMI type, set mpi: "srun --mpi=pmix".
-# The deposit stays serial (1 task), like on a workstation: the same deposit either way.
+# The deposit stays serial (1 task), like on a workstation: the same deposit either way. The
+# live mode (rule live: LIGGGHTS in-process beside the analyses) is one task of 2 CPUs.
 #
 # Cheap steps (all, figures, sweep_table, ensemble, reproduction, accuracy_manifest/report) run
 # on the login node: `localrules:` in the Snakefile (a profile cannot declare them), so they
