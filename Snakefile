@@ -34,6 +34,7 @@ localrules:
     sweep_table,
     ensemble,
     reproduction,
+    ensemble_reproduction,
     accuracy_manifest,
     accuracy_report,
     accuracy,
