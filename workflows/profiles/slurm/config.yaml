@@ -34,8 +34,9 @@
 # live mode (rule live: LIGGGHTS in-process beside the analyses) is one task of 2 CPUs.
 #
 # Cheap steps (all, figures, sweep_table, ensemble, reproduction, ensemble_reproduction,
-# accuracy_manifest/report) run on the login node: `localrules:` in the Snakefile (a profile cannot declare them), so they
-# are local under every cluster executor; they read tables and draw figures (seconds).
+# accuracy_manifest/report) run on the login node: `localrules:` in the Snakefile (a profile
+# cannot declare them), so they are local under every cluster executor; they read tables and
+# draw figures (seconds).
 executor: slurm
 jobs: 50
 latency-wait: 60           # [s] the shared file system may show a job's outputs late
