@@ -33,6 +33,7 @@ localrules:
     all,
     figures,
     sweep_table,
+    restitution,
     ensemble,
     reproduction,
     ensemble_reproduction,

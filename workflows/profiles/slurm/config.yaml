@@ -33,8 +33,8 @@
 # The deposit stays serial (1 task), like on a workstation: the same deposit either way. The
 # live mode (rule live: LIGGGHTS in-process beside the analyses) is one task of 2 CPUs.
 #
-# Cheap steps (all, figures, sweep_table, ensemble, reproduction, ensemble_reproduction,
-# accuracy_manifest/report) run on the login node: `localrules:` in the Snakefile (a profile
+# Cheap steps (all, figures, sweep_table, restitution, ensemble, reproduction,
+# ensemble_reproduction, accuracy_manifest/report) run on the login node: `localrules:` in the Snakefile (a profile
 # cannot declare them), so they are local under every cluster executor; they read tables and
 # draw figures (seconds).
 executor: slurm
