@@ -19,13 +19,15 @@ from postproc.plotting import SHORT_TIME, _axes, _save, distinct_colours, plt
 
 log = logging.getLogger(__name__)
 
-#: name -> (title, y label, crowns by h [Rm] (None: whole sample; "all": every crown), columns, long)
+#: name -> (title, y label, crowns by h [Rm] (None: whole sample; "all": every crown), columns, long);
+#: a few crowns each, so that the bands stay readable
 BAND_FIGURES: dict[str, tuple[str, str, object, list[tuple[str, str]], bool]] = {
     "fig2a": ("Central crown (h = 0): strain and kinetic energy", "energy (J)", [0.0],
               [("es", "E_s"), ("ek", "E_k")], False),
-    "fig2b": ("Kinetic energy of crowns at increasing h", "kinetic energy E_k (J)", "all",
+    "fig2b": ("Kinetic energy of crowns at increasing h", "kinetic energy E_k (J)", [6.0, 12.0, 18.0, 24.0, 30.0],
               [("ek", "E_k")], False),
-    "fig4a": ("Coordination number per crown", "coordination number z (-)", "all", [("z", "z")], False),
+    "fig4a": ("Coordination number per crown", "coordination number z (-)", [6.0, 12.0, 24.0, 36.0],
+              [("z", "z")], False),
     "fig5b": ("Contacts, crown h = 12 Rm (long)", "number of contacts (-)", [12.0],
               [("n_contacts", "all"), ("n_strong", "strong"), ("n_weak", "weak")], True),
     "fig6b": ("Cumulative transfers and openings, crown h = 12 Rm (long)", "cumulative number (-)", [12.0],
@@ -55,7 +57,7 @@ def make_ensemble_figures(ensemble_dir: Path, out_dir: Path) -> list[Path]:
     written: list[Path] = []
     for fig_name, (title, ylabel, where, columns, long_) in BAND_FIGURES.items():
         table = sample if where is None else crowns
-        fig, ax = _axes(title, ylabel, label)
+        fig, ax = _axes(f"{title}\n{label}", ylabel)
         drawn = 0 if table is None else _bands(ax, table, where, columns, width_rm, long_)
         if not drawn:
             ax.text(0.5, 0.5, "nothing to draw in this ensemble", ha="center", va="center",
@@ -81,6 +83,9 @@ def _bands(ax, table: pd.DataFrame, where, columns, width_rm: float, long_: bool
     for k, rows in groups:
         for column, text in columns:
             r = rows[(rows["quantity"] == column) & (rows["time"] <= t_max) & (rows["n"] > 0)].sort_values("time")
+            # only where every realisation that has the curve contributes: a mean over fewer (the
+            # last rows, where realisations with a smaller dt have ended) would jump
+            r = r[r["n"] == r["n"].max()] if not r.empty else r
             if r.empty or not np.isfinite(r["mean"]).any():
                 continue
             suffix = f", h = {k * width_rm:g} Rm" if k is not None and (where == "all" or len(where) > 1) else ""
@@ -95,7 +100,7 @@ def _bands(ax, table: pd.DataFrame, where, columns, width_rm: float, long_: bool
 
 def _front(summary: dict, width_rm: float, label: str):
     """KE-peak and onset times per crown: mean and 95 % confidence interval over realisations."""
-    fig, ax = _axes("KE front: peak and onset times per crown", "time (s)", label)
+    fig, ax = _axes(f"KE front: peak and onset times per crown\n{label}", "time (s)")
     ax.set_xlabel("inner distance h of the crown (Rm)")
     numbers = summary.get("numbers", {})
     drawn = 0
@@ -120,7 +125,7 @@ def _front(summary: dict, width_rm: float, label: str):
 def _headline(ensemble_dir: Path, summary: dict, label: str):
     """Histograms of the headline numbers over the realisations (those defined in two or more)."""
     rows = pd.read_csv(ensemble_dir / "realisations.csv")
-    names = [n for n in HEADLINE if n in rows and pd.to_numeric(rows[n], errors="coerce").notna().sum() >= 2]
+    names = [n for n in HEADLINE if n in rows and pd.to_numeric(rows[n], errors="coerce").nunique() >= 2]
     cols = 3
     lines = max(1, -(-len(names) // cols))
     fig, axes = plt.subplots(lines, cols, figsize=(9.0, 2.4 * lines), squeeze=False)

@@ -66,15 +66,28 @@ def costs(ensemble_dir: Path, rows: pd.DataFrame, results: Path) -> list[str]:
     deposits = pd.Series([d for d in deposits if d], dtype=float)
     n = len(rows)
     n_dep = rows["deposit"].nunique()
-    per = impact.mean() + (deposits.mean() * n_dep / n if len(deposits) else 0.0)
+    # live impacts take both cores, one after another; 1-core deposits go two at a time
+    per = impact.mean() + (deposits.mean() / 2 * n_dep / n if len(deposits) else 0.0)
     lines = [f"- Each realisation's impact took {impact.mean():.0f} s on average ({impact.min():.0f} .. "
              f"{impact.max():.0f} s; live mode, both cores: LIGGGHTS beside the analyses), each deposit "
              + (f"{deposits.mean():.0f} s ({len(deposits)} measured, one core)" if len(deposits) else "(not measured)")
              + f"; {n_dep} deposits for {n} realisations.",
              f"- On 2 local cores the live impacts run one after another (each uses both), the 1-core deposits "
-             f"two at a time beside them, so the total grows linearly: about {per:.0f} s per realisation, "
-             f"{n * per / 60:.0f} min for these {n}, {100 * per / 3600:.1f} h for 100."]
+             f"two at a time, so the total grows linearly with the number of realisations: about {per:.0f} s "
+             f"each, {n * per / 60:.0f} min for these {n}, {100 * per / 3600:.1f} h for 100 (a sample of its own "
+             "for each; `vary: impact_point` needs one deposit in all). Measured on this 2-core machine while other "
+             "studies shared it: on idle cores the times are lower" + _idle_reference() + "."]
     return lines
+
+
+def _idle_reference(path: Path = Path("docs/benchmarks.json")) -> str:
+    """The benchmarks' live paper impact on an idle machine (P6), as a reference for the costs."""
+    try:
+        p6 = json.loads(path.read_text())["p6_live"]
+        wall = p6["runs"]["live, 2 workers"]["median"]
+    except (OSError, KeyError, ValueError):
+        return ""
+    return f" (P6 in the benchmarks: {wall:.0f} s for a {p6['t_end']:g} s paper impact, live, 2 workers, idle)"
 
 
 def main(argv: list[str] | None = None) -> int:
