@@ -23,6 +23,25 @@ def _fmt(value, spec: str = ".4g") -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def _projectile_line(p: dict) -> str:
+    """The projectile's outcome at its first exit from contact (postproc.summary.projectile_outcome):
+    restitution only for a rebound; a deflection or a burial is named as such."""
+    o = p.get("outcome") or {}
+    head = f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm; "
+    kind = o.get("class")
+    if kind == "rebound":
+        return (head + f"rebound (exit at {_fmt(o.get('exit_time', 0.0) * 1e3, '.1f')} ms, "
+                f"{_fmt(o.get('exit_angle_deg'), '.0f')} deg from the vertical), normal restitution "
+                f"{_fmt(o.get('restitution_normal'), '.3f')}, energy restitution "
+                f"{_fmt(o.get('restitution_energy'), '.3f')}.")
+    if kind == "deflection":
+        return (head + f"deflected, not a rebound: it leaves its first contact "
+                f"{_fmt(o.get('exit_angle_deg'), '.0f')} deg from the vertical ({_fmt(o.get('deflection_deg'), '.0f')} "
+                f"deg from its incoming direction); the first grain touched sits "
+                f"{_fmt(o.get('first_grain_offset_deg'), '.0f')} deg off the vertical; no restitution reported.")
+    return head + (f"{kind}: it does not leave the bed in the run." if kind else "no outcome recorded.")
+
+
 def _front_line(summary: dict, old: dict) -> str:
     """The front speed from the fits over crowns >= 1 (onsets and peaks, with their standard
     errors); the old fit, crown 0 included (its maximum is the projectile's later collisions),
@@ -61,11 +80,7 @@ def summary_markdown(summary: dict, run: dict, impact_log: str) -> str:
                                           f"within the last 10 % of the {t_run:.1f} s run, i.e. openings "
                                           "have not stopped yet" if late else "") + ".",
         _front_line(summary, f),
-        f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, rebound at "
-        f"{_fmt(p['rebound_time'] * 1e3, '.1f')} ms with v = ({_fmt(p['v_out'][0], '.3f')}, "
-        f"{_fmt(p['v_out'][1], '.3f')}) m/s, normal restitution {_fmt(p['restitution_normal'], '.3f')}, "
-        f"energy restitution {_fmt(p['restitution_energy'], '.3f')}." if p.get("v_out") else
-        f"- Projectile: penetration {_fmt(p['penetration'] * 1e3, '.1f')} mm, no rebound in the run.",
+        _projectile_line(p),
         f"- Energy: input {e['e_input']:.0f} J (projectile {e['e_projectile_release']:.0f} J, "
         "the rest strain "
         f"energy stored in the deposit); friction work at the end {e['w_friction_final']:.0f} J; "
