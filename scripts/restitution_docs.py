@@ -36,6 +36,11 @@ def _stat(row: pd.Series, c: str, spec: str = ".3f") -> str:
     return f"{_f(row[f'{c}_mean'], spec)}{ci} [{_f(row[f'{c}_q05'], spec)}, {_f(row[f'{c}_q95'], spec)}]"
 
 
+def _span(values: pd.Series) -> str:
+    lo, hi = int(values.min()), int(values.max())
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
+
+
 def _condition(row: pd.Series, spins: int) -> str:
     spin = f" | {row['spin']:g}" if spins > 1 else ""
     return f"| {row['speed']:g} | {row['angle_deg']:g}{spin}"
@@ -95,25 +100,55 @@ def findings(t: pd.DataFrame, q: pd.DataFrame) -> list[str]:
                    f"{int(lo['e_n_n'])} rebounds) to **{hi['e_n_mean']:.3f}** ({hi['speed']:g} m/s, "
                    f"{hi['angle_deg']:g} deg, {int(hi['e_n_n'])} rebounds).")
         reb = t[t["outcome"] == "rebound"]
-        above = int((reb["e_n"] > 1).sum())
-        if above:
-            out.append(f"- {above} of {len(reb)} rebounds leave with e_n > 1 (largest {reb['e_n'].max():.2f}): "
-                       "the first grain's flank, tilted towards the projectile, turns part of the "
-                       "tangential velocity into normal velocity (e_t then near 0 or negative), "
-                       "which only oblique impacts allow.")
+        big = reb[reb["e_n"] > 1]
+        if len(big):
+            where = ", ".join(f"{a:g} deg" for a in sorted(big["angle_deg"].unique()))
+            who = ", ".join(f"{int(k)}" for k in sorted(big["realisation"].dropna().unique()))
+            out.append(f"- {len(big)} of {len(reb)} rebounds leave with e_n > 1 (largest {big['e_n'].max():.2f}, "
+                       f"e_t {big['e_t'].min():.2f} to {big['e_t'].max():.2f}), at {where} incidence, in "
+                       f"realisation(s) {who}: the first grain's flank, tilted towards the projectile, turns "
+                       "tangential velocity into normal velocity.")
+    defl = t[t["outcome"] == "deflection"]
+    if len(defl):
+        parts = [f"{a:g} deg: {len(g)}, median {g['exit_elevation_deg'].median():.0f} deg"
+                 for a, g in defl.groupby("angle_deg")]
+        out.append("- Deflections, with the exit's angle from the surface (forward; > 90: backward, < 0: down): "
+                   + "; ".join(parts) + ".")
+    bur = t[t["outcome"] == "burial"]
+    if len(bur):
+        parts = [f"{v:g} m/s, {a:g} deg: {len(g)}" for (v, a), g in bur.groupby(["speed", "angle_deg"])]
+        out.append(f"- Burials (no exit within the run): {'; '.join(parts)}; their penetration "
+                   f"{1e3 * bur['penetration'].min():.0f}-{1e3 * bur['penetration'].max():.0f} mm, against a median "
+                   f"{1e3 * t.loc[t['outcome'] != 'burial', 'penetration'].median():.0f} mm for the others.")
+    speed_beyond = 0
     for a in sorted(q["angle_deg"].unique()):
         g = q[(q["angle_deg"] == a) & (q["e_n_n"] > 0)].sort_values("speed")
         if len(g) >= 2:
             first, last = g.iloc[0], g.iloc[-1]
             med = ", ".join(f"{r['speed']:g}: {r['e_n_q50']:.3f}" for _, r in g.iterrows())
+            gap = abs(last["e_n_mean"] - first["e_n_mean"])
+            within = "within" if gap <= first["e_n_ci95"] + last["e_n_ci95"] else "beyond"
+            speed_beyond += within == "beyond"
             out.append(f"- e_n against speed at {a:g} deg (median of the rebounds, m/s: e_n): {med}; the mean goes "
                        f"from {first['e_n_mean']:.3f} at {first['speed']:g} m/s to {last['e_n_mean']:.3f} at "
-                       f"{last['speed']:g} m/s.")
+                       f"{last['speed']:g} m/s, a change {within} the two means' 95 % confidence intervals.")
+    beyond, compared = 0, 0
     for v in sorted(q["speed"].unique()):
         g = q[(q["speed"] == v) & (q["e_n_n"] > 0)].sort_values("angle_deg")
         if len(g) >= 2:
             txt = ", ".join(f"{r['angle_deg']:g} deg: {r['e_n_mean']:.3f}" for _, r in g.iterrows())
             out.append(f"- e_n against angle at {v:g} m/s (mean): {txt}.")
+            lo, hi = g.iloc[0], g.iloc[-1]
+            compared += 1
+            beyond += abs(hi["e_n_mean"] - lo["e_n_mean"]) > lo["e_n_ci95"] + hi["e_n_ci95"]
+    if compared:
+        angles = sorted(q["angle_deg"].unique())
+        verdict = ""
+        if speed_beyond == 0 and beyond > compared / 2:
+            verdict = (": the incidence angle, not the speed, moves e_n (friction is the bed's only dissipation: "
+                       "no viscous damping sets a speed scale)")
+        out.append(f"- Between {angles[0]:g} and {angles[-1]:g} deg the mean e_n differs by more than the two "
+                   f"means' 95 % confidence intervals at {beyond} of {compared} speeds{verdict}.")
     reb = t[t["outcome"] == "rebound"]
     if len(reb):
         spin = ""
@@ -167,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     reasons = ", ".join(f"{k} {v}" for k, v in sorted(facts["reasons"].items()))
     intro = (f"Scene `{scene}` (workflows/scenes/{scene}.yaml, swept by workflows/config/restitution.yaml): "
              f"{len(t)} projectile-only runs, {len(q)} conditions ({t['speed'].nunique()} speeds x "
-             f"{t['angle_deg'].nunique()} angles x {t['spin'].nunique()} spin), {q['n'].min()}-{q['n'].max()} "
+             f"{t['angle_deg'].nunique()} angles x {t['spin'].nunique()} spin), {_span(q['n'])} "
              f"realisations each on {t['deposit'].nunique()} deposits (seed and impact point vary); dt = "
              f"{facts['dt']:.3e} s; LIGGGHTS wall time {facts['wall']:.0f} s in all (longest run "
              f"{facts['wall_max']:.1f} s); runs ended by: {reasons}. Generated by `scripts/restitution_docs.py` "
