@@ -58,7 +58,11 @@ def test_lint_is_clean(workflow_copy: Path) -> None:
 def test_unknown_scene_is_refused_before_anything_runs(workflow_copy: Path) -> None:
     proc = snakemake(workflow_copy, "-n", "--cores", "1", "--config", "scenes=nosuchscene")
     assert proc.returncode != 0
-    assert "workflows/scenes/nosuchscene.yaml: no such scene file; known scenes: demo, paper" in proc.stderr
+    from postproc.scene import list_scenes
+
+    known = ", ".join(list_scenes(workflow_copy / "workflows" / "scenes"))
+    assert f"workflows/scenes/nosuchscene.yaml: no such scene file; known scenes: {known}" in proc.stderr
+    assert known.startswith("demo, ") and ", paper, " in known
     assert "Traceback" not in proc.stderr
 
 
