@@ -57,13 +57,14 @@ docs: setup
 	$(PYTHON) scripts/paper_docs.py
 	$(PYTHON) scripts/reproduction.py results/paper/tables --out docs/reproduction.md
 	$(PYTHON) scripts/scene_speedup.py
-	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper-ensemble
-	$(PYTHON) scripts/ensemble_docs.py results/paper-ensemble/ensemble --docs docs
-	cp results/paper-ensemble/ensemble/reproduction.md docs/reproduction_ensemble.md
 	HARD_CASES_JSON=results/hard_cases.json $(PYTHON) -m pytest -q tests/validation/test_hard_cases.py \
 		&& $(PYTHON) scripts/gen_hard_cases_table.py results/hard_cases.json
 	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --configfile workflows/config/restitution.yaml
 	$(PYTHON) scripts/restitution_docs.py
+	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete --config scenes=paper-ensemble
+	$(PYTHON) scripts/ensemble_docs.py results/paper-ensemble/ensemble --docs docs \
+		--restitution results/rebound-ensemble/sweep/restitution_quantiles.csv
+	cp results/paper-ensemble/ensemble/reproduction.md docs/reproduction_ensemble.md
 	$(PYTHON) scripts/gen_readme.py
 
 clean:

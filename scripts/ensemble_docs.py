@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import sys
 from pathlib import Path
@@ -142,17 +143,30 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _restitution_need(path: Path) -> list[str]:
+    """Realisations for a +-5 % 95 % interval on e_n per condition of the restitution family: the
+    rebounds needed at its spread (e_n exists for rebounds only), over the share of rebounds."""
+    from postproc.ensemble import realisations_needed
+
     q = pd.read_csv(path)
-    cols = {c.lower(): c for c in q.columns}
-    need = next((cols[c] for c in cols if c.startswith("e_n") and c.endswith("n_for_5pct")), None)
-    if need is None:
+    need = []
+    for row in q.itertuples():
+        if row.e_n_n >= 2 and row.share_rebound > 0:
+            rebounds = realisations_needed(row.e_n_mean, row.e_n_std)
+            if rebounds:
+                need.append((math.ceil(rebounds / row.share_rebound), rebounds, row))
+    if not need:
         return []
-    q = q.dropna(subset=[need])
-    if q.empty:
-        return []
-    lo, hi = q[need].min(), q[need].max()
-    return [f"- A +-5 % 95 % interval on the normal restitution needs {int(lo)} .. {int(hi)} realisations per "
-            f"condition of the restitution family ({path})."]
+    lo, hi = min(need, key=lambda x: x[0]), max(need, key=lambda x: x[0])
+    paper = [x for x in need if x[2].speed == 20 and x[2].angle_deg == 0]
+    text = (f"- A +-5 % 95 % interval on the normal restitution needs, per condition of the restitution family "
+            f"(`{path.name}`), from {lo[0]} realisations ({lo[2].speed:g} m/s, {lo[2].angle_deg:g} deg) to {hi[0]} "
+            f"({hi[2].speed:g} m/s, {hi[2].angle_deg:g} deg): the rebounds needed at the spread of e_n, over the "
+            "share of runs that rebound")
+    if paper:
+        x = paper[0]
+        text += (f"; at the paper's 20 m/s normal impact {x[0]} ({x[1]} rebounds at e_n = {x[2].e_n_mean:.3f} +- "
+                 f"{x[2].e_n_std:.3f} std, {100 * x[2].share_rebound:.0f} % of runs rebound)")
+    return [text + "."]
 
 
 if __name__ == "__main__":
