@@ -23,7 +23,7 @@ TINY = REPO / "workflows" / "config" / "accuracy-tiny.yaml"
 def _summary(peak_t, peak, stop, speed, restitution, excess):
     return {"crowns": [{"crown": k, "ke_peak_time": t, "ke_peak": p, "openings_stop_time": s}
                        for k, (t, p, s) in enumerate(zip(peak_t, peak, stop))],
-            "front": {"speed": speed}, "projectile": {"restitution_normal": restitution},
+            "front": {"speed": speed}, "projectile": {"outcome": {"restitution_normal": restitution}},
             "energy": {"max_excess": excess}}
 
 
@@ -104,22 +104,35 @@ def test_cheapest_sentence() -> None:
 
 def test_tiny_study_plan() -> None:
     study = acc.load_study(read_yaml(TINY), "tiny")
-    # the default setting is shared by three families; the dump family runs live, in runs of its
-    # own: 6 runs, 2 deposits (G x1, G x0.1)
-    assert len(study.variants) == 8 and len(study.run_keys) == 6
-    assert study.live_keys == ["dt0.1_dump100_g1_40x20_live", "dt0.1_dump50_g1_40x20_live"]
-    assert study.table_every("dt0.1_dump50_g1_40x20_live") == 50
-    assert study.deposit_keys == ["g0.1", "g1"]
+    # the default setting is shared by three families: 4 settings in the files mode on 2 seeds each;
+    # the dump family runs live, in runs of its own, on seed 1 only: 10 runs, 4 deposits (G x1,
+    # G x0.1, each on seeds 1 and 2)
+    assert study.realisations == 2
+    assert len(study.variants) == 8 and len(study.run_keys) == 10
+    assert study.live_keys == ["dt0.1_dump100_g1_40x20_live/r=001", "dt0.1_dump50_g1_40x20_live/r=001"]
+    assert study.table_every("dt0.1_dump50_g1_40x20_live/r=001") == 50
+    assert study.deposit_keys == ["g0.1/r=001", "g0.1/r=002", "g1/r=001", "g1/r=002"]
     refs = {v.family: v.value for v in study.variants if v.is_reference}
     assert refs == {"dt_fraction": 0.05, "dump_every": 50, "g_scale": 1, "size_rm": [40, 20]}
-    small = study.impact_vars("dt0.1_dump100_g1_30x15")
+    small = study.impact_vars("dt0.1_dump100_g1_30x15/r=001")
     assert (small["L_RM"], small["D_RM"], small["CHECKPOINT"]) == (30, 15, 0)
-    # the smaller sample is trimmed from the full-size deposit; a softer G is its own deposit
-    assert study.deposit_vars("g1")["L_RM"] == 40
-    assert study.deposit_vars("g0.1")["G"] == pytest.approx(4e9)
-    soft = study.impact_vars("dt0.1_dump32_g0.1_40x20")  # dumps every ~1.7 ms as the defaults
+    # the smaller sample is trimmed from the same seed's full-size deposit; a softer G is its own deposit
+    assert study.deposit_of("dt0.1_dump100_g1_30x15/r=002") == "g1/r=002"
+    assert study.deposit_of("dt0.05_dump200_g1_40x20/r=002") == "g1/r=002"
+    assert study.deposit_vars("g1/r=001")["L_RM"] == 40
+    assert study.deposit_vars("g0.1/r=001")["G"] == pytest.approx(4e9)
+    # seed k is the scene's seed + k - 1: another deposit, the same impact point
+    seeds = {k: study.scenes[f"dt0.1_dump100_g1_40x20/r=00{k}"]["sample"]["seed"] for k in (1, 2)}
+    assert seeds[2] == seeds[1] + 1
+    assert study.deposit_vars("g1/r=002")["SEED"] != study.deposit_vars("g1/r=001")["SEED"]
+    assert study.impact_vars("dt0.1_dump100_g1_40x20/r=002")["X_OFFSET_RM"] == \
+        study.impact_vars("dt0.1_dump100_g1_40x20/r=001")["X_OFFSET_RM"]
+    soft = study.impact_vars("dt0.1_dump32_g0.1_40x20/r=002")  # dumps every ~1.7 ms as the defaults
     assert soft["G"] == pytest.approx(4e9) and soft["DUMP_EVERY"] == 32
-    assert study.impact_vars("dt0.05_dump200_g1_40x20")["DUMP_EVERY"] == 200
+    assert study.impact_vars("dt0.05_dump200_g1_40x20/r=001")["DUMP_EVERY"] == 200
+    # seed 1 is timed timing_repeats times, the others once
+    assert study.timed(study.file_keys, True) == [k for k in study.file_keys if k.endswith("r=001")]
+    assert len(study.timed(study.file_keys, False)) == 4 and study.timed(study.live_keys, False) == []
 
 
 def _config(**changes):
@@ -146,7 +159,7 @@ def _config(**changes):
     ({"families.size_rm": [[60, 20]]},
      "tiny: accuracy.families.size_rm = [60, 20]: must be at most the deposit's size"),
     ({"families.size_rm": [[6, 20]]},
-     "tiny: accuracy.families.size_rm (6x20): sample.length_rm = 6.0: must be at least 4"),
+     "tiny: accuracy.families.size_rm (6x20, seed 1): sample.length_rm = 6.0: must be at least 4"),
 ])
 def test_config_errors_are_one_line(changes, message) -> None:
     with pytest.raises(SceneError) as info:
@@ -160,34 +173,104 @@ def test_missing_section() -> None:
         acc.load_study({"scenes": ["demo"]}, "cfg")
 
 
+def _write_run(root: Path, key: str, summary, crowns, seconds: float) -> None:
+    run = root / "study" / "runs" / key
+    (run / "tables").mkdir(parents=True)
+    (run / "impact").mkdir()
+    (run / "tables" / "summary.json").write_text(json.dumps(summary))
+    crowns.to_parquet(run / "tables" / "crowns.parquet")
+    (run / "impact" / "run.json").write_text(json.dumps({"dt": 1e-5}))
+    (run / "impact" / "particles.dump").write_bytes(b"x" * 1000)
+    for phase, s in (("impact", seconds), ("analyse", 1.0)):
+        (run / f"benchmark_{phase}.tsv").write_text(
+            "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
+            f"{s}\t0:00:10\t50.5\t1\t1\t1\t0\t0\t90\t{s - 0.5}\n")
+
+
+def _scaled(summary, crowns, f):
+    """A hand-made run whose every number is ``f`` times the given one's (another seed)."""
+    out = json.loads(json.dumps(summary))
+    for c in out["crowns"]:
+        c.update({k: c[k] * f for k in ("ke_peak_time", "ke_peak", "openings_stop_time")})
+    out["front"]["speed"] *= f
+    out["projectile"]["outcome"]["restitution_normal"] *= f
+    crowns = crowns.copy()
+    for col in ("openings_cum", "weak_to_strong_cum", "strong_to_weak_cum"):
+        crowns[col] = crowns[col] * f
+    return out, crowns
+
+
 def test_report_from_hand_made_runs(tmp_path: Path) -> None:
-    """csv, md, Pareto figure and the docs page from two fake runs of one family."""
-    runs = {"ref": (REF, REF_CROWNS, 40.0), "var": (VAR, VAR_CROWNS, 10.0)}
-    for key, (summary, crowns, seconds) in runs.items():
-        run = tmp_path / "study" / "runs" / key
-        (run / "tables").mkdir(parents=True)
-        (run / "impact").mkdir()
-        (run / "tables" / "summary.json").write_text(json.dumps(summary))
-        crowns.to_parquet(run / "tables" / "crowns.parquet")
-        (run / "impact" / "run.json").write_text(json.dumps({"dt": 1e-5}))
-        (run / "impact" / "particles.dump").write_bytes(b"x" * 1000)
-        for phase, s in (("impact", seconds), ("analyse", 1.0)):
-            (run / f"benchmark_{phase}.tsv").write_text(
-                "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
-                f"{s}\t0:00:10\t50.5\t1\t1\t1\t0\t0\t90\t{s - 0.5}\n")
+    """csv, md, Pareto figure and the docs page: a dump family on seed 1 (the deterministic table)
+    and a dt family on 3 seeds whose cheaper member is within the seed-to-seed spread of its
+    reference on every metric but the KE peak (the verdict table)."""
+    _write_run(tmp_path, "ref/r=001", REF, REF_CROWNS, 40.0)
+    _write_run(tmp_path, "var/r=001", VAR, VAR_CROWNS, 10.0)
+    for k, f in ((1, 1.0), (2, 1.1), (3, 0.85)):        # the reference's seeds: a 10-15 % spread
+        ref, ref_crowns = _scaled(REF, REF_CROWNS, f)
+        var, var_crowns = _scaled(REF, REF_CROWNS, f * (1 + 0.001 * (k - 2)))  # 0.1 % off, seed by seed
+        var["crowns"][1]["ke_peak"] *= 1.5                                    # but crown 1's peak is 50 % off
+        _write_run(tmp_path, f"fine/r=00{k}", ref, ref_crowns, 20.0 + k)
+        _write_run(tmp_path, f"coarse/r=00{k}", var, var_crowns, 4.0 + k)
     setting = dict(acc.DEFAULTS)
+    variants = [("dump_every", 10, "ref", "ref", True, [1]), ("dump_every", 100, "var", "ref", False, [1]),
+                ("dt_fraction", 0.025, "fine", "fine", True, [1, 2, 3]),
+                ("dt_fraction", 0.1, "coarse", "fine", False, [1, 2, 3])]
     manifest = {"scene": "demo", "out": "study", "t_end": 0.05, "dt_hertz_fraction": 0.2,
                 "defaults": setting, "min_crown_grains": 20, "min_count": 100, "tolerance": 0.02,
-                "variants": [{"family": "dump_every", "value": 10, "setting": setting, "key": "ref",
-                              "reference_key": "ref", "is_reference": True},
-                             {"family": "dump_every", "value": 100, "setting": setting, "key": "var",
-                              "reference_key": "ref", "is_reference": False}]}
+                "realisations": 3, "timing_repeats": 1,
+                "variants": [{"family": fam, "value": val, "setting": setting, "key": key, "reference_key": ref,
+                              "is_reference": is_ref, "seeds": seeds}
+                             for fam, val, key, ref, is_ref, seeds in variants]}
     (tmp_path / "manifest.json").write_text(json.dumps(manifest))
     written = acc.write_report(tmp_path / "manifest.json", tmp_path / "out", tmp_path / "docs", root=tmp_path)
-    table = pd.read_csv(written["csv"])
-    assert table["err_openings"].tolist() == [0.0, pytest.approx(0.2)]
-    assert table["liggghts_s"].tolist() == [40.0, 10.0] and table["dump_bytes"].tolist() == [1000, 1000]
-    assert table["total_s"].tolist() == [41.0, 11.0]
-    assert table["speedup_vs_reference"].tolist() == [1.0, pytest.approx(41 / 11)]
-    assert "None of the 1 non-reference variants" in written["docs_md"].read_text()
+    table = pd.read_csv(written["csv"], dtype={"variant": str})
+    dump = table[table["family"] == "dump_every"]
+    assert dump["err_openings"].tolist() == [0.0, pytest.approx(0.2)]
+    assert dump["liggghts_s"].tolist() == [40.0, 10.0] and dump["dump_bytes"].tolist() == [1000, 1000]
+    assert dump["total_s"].tolist() == [41.0, 11.0]
+    assert dump["speedup_vs_reference"].tolist() == [1.0, pytest.approx(41 / 11)]
+    # the costs of a family on 3 seeds are seed 1's; the medians over the seeds are beside them
+    dt = table[table["family"] == "dt_fraction"].set_index("variant")
+    assert dt.loc["0.1", "liggghts_s"] == 5.0 and dt.loc["0.025", "liggghts_s"] == 21.0
+    assert dt.loc["0.1", "liggghts_s_seeds"] == 6.0 and dt.loc["0.025", "liggghts_s_seeds"] == 22.0
+    assert dt.loc["0.1", "speedup_vs_reference"] == pytest.approx(22 / 6)
+    # the paired tests: only the dt family's cheaper member is judged
+    ens = pd.read_csv(written["ensemble_csv"], dtype={"variant": str})
+    assert set(ens["variant"]) == {"0.1"} and (ens["seeds"] == 3).all()
+    verdict = dict(zip(ens["metric"], ens["verdict"]))
+    assert verdict["ke_peak"] == "different"
+    assert all(verdict[m] == "indistinguishable" for m in acc.METRICS if m != "ke_peak"), verdict
+    peak = ens[ens["metric"] == "ke_peak"].iloc[0]
+    assert peak["crown"] == 1 and peak["n"] == 3
+    verdicts = pd.read_csv(written["verdicts_csv"])
+    assert verdicts["failed"].tolist() == ["ke_peak"] and not verdicts["indistinguishable"].iloc[0]
+    docs = written["docs_md"].read_text()
+    assert "none of the 1 settings tested is statistically indistinguishable" in docs
+    assert "the closest, different on ke_peak only, is dt_fraction = 0.1" in docs
+    assert "6.0 s of LIGGGHTS + post-processing against 22.0 s" in docs and "3.7x faster" in docs
+    assert "None of the 2 non-reference variants" in docs  # seed 1: nothing within 2 %
     assert written["png"].stat().st_size > 1000 and written["docs_png"].stat().st_size > 1000
+
+
+def test_report_names_the_cheapest_indistinguishable_setting(tmp_path: Path) -> None:
+    """Two members within the spread on every metric: the cheaper is named, with its speed-up."""
+    setting = dict(acc.DEFAULTS)
+    for k, f in ((1, 1.0), (2, 1.1), (3, 0.85)):
+        ref, ref_crowns = _scaled(REF, REF_CROWNS, f)
+        _write_run(tmp_path, f"fine/r=00{k}", ref, ref_crowns, 30.0)
+        for key, cost, off in (("mid", 10.0, 0.001), ("coarse", 5.0, 0.002)):
+            var, var_crowns = _scaled(REF, REF_CROWNS, f * (1 + off * (k - 2)))
+            _write_run(tmp_path, f"{key}/r=00{k}", var, var_crowns, cost)
+    variants = [(0.025, "fine", True), (0.05, "mid", False), (0.2, "coarse", False)]
+    manifest = {"scene": "demo", "out": "study", "t_end": 0.05, "defaults": setting, "min_crown_grains": 20,
+                "min_count": 100, "tolerance": 0.02, "realisations": 3,
+                "variants": [{"family": "dt_fraction", "value": val, "setting": setting, "key": key,
+                              "reference_key": "fine", "is_reference": is_ref, "seeds": [1, 2, 3]}
+                             for val, key, is_ref in variants]}
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    written = acc.write_report(tmp_path / "manifest.json", tmp_path / "out", tmp_path / "docs", root=tmp_path)
+    docs = written["docs_md"].read_text()
+    assert ("2 of the 2 settings tested are statistically indistinguishable from their family's finest on "
+            "every metric; the cheapest is dt_fraction = 0.2") in docs
+    assert "6.0 s of LIGGGHTS + post-processing against 31.0 s for its family's finest: 5.2x faster" in docs

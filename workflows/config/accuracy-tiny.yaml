@@ -15,4 +15,5 @@ accuracy:
   min_count: 20
   tolerance: 0.02
   live_dump_family: true
+  realisations: 2        # two sample seeds: the paired test runs (N = 2 is its smallest)
   docs: false

@@ -29,5 +29,12 @@ accuracy:
   min_crown_grains: 20   # crowns with fewer grains are left out of the per-crown errors
   min_count: 100         # event counts: only crowns whose reference count is >= 100
   tolerance: 0.02
-  timing_repeats: 3      # each impact and analyse job runs 3 times; costs are medians
+  timing_repeats: 3      # seed 1's impact and analyse jobs run 3 times; costs are its medians
+  # every member on 6 sample seeds (seed k = the scene's seed + k - 1, a deposit per G and seed),
+  # paired with its reference on the same seed; verdicts: equivalence within the reference's
+  # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 8 seeds: a seed costs ~2 min of
+  # deposits and ~2.5 min of impacts on 2 cores, so the study is about 50 min; with 8 pairs the
+  # 95 % half-width is 0.84 std(d) (1.05 with 6, 1.24 with 5). The live dump family runs on seed 1
+  # only (deterministic: its members are one trajectory)
+  realisations: 8
   docs: true

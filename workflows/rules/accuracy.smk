@@ -5,6 +5,9 @@
 # the report workflows/scripts/accuracy_report.py (both tested by tests/test_accuracy.py).
 # Timed jobs (impact, analyse) take both cores, so they run one at a time and their
 # benchmark files are not skewed by a second job of this study (the machine may still be shared).
+# With accuracy.realisations = N, runs are runs/SETTING/r=00k on deposits/gG/r=00k (seed k);
+# seed 1 is timed timing_repeats times (rules accuracy_impact, _analyse, _live), the other
+# seeds once (the *_once copies of those rules).
 
 sys.path.insert(0, str(BASEDIR / "workflows" / "scripts"))
 
@@ -12,8 +15,10 @@ from accuracy_plan import report_outputs, workflow_study
 
 ACC = workflow_study(config)  # None without an accuracy section; a bad one stops here
 ACC_OUT = ACC.out if ACC else "results/accuracy"
-ACC_KEYS = names_pattern(ACC.file_keys) if ACC else "$^"
-ACC_LIVE_KEYS = names_pattern(ACC.live_keys) if ACC else "$^"
+ACC_KEYS = names_pattern(ACC.timed(ACC.file_keys, True)) if ACC else "$^"
+ACC_KEYS_ONCE = names_pattern(ACC.timed(ACC.file_keys, False)) if ACC else "$^"
+ACC_LIVE_KEYS = names_pattern(ACC.timed(ACC.live_keys, True)) if ACC else "$^"
+ACC_LIVE_KEYS_ONCE = names_pattern(ACC.timed(ACC.live_keys, False)) if ACC else "$^"
 ACC_DEPS = "|".join(map(re.escape, ACC.deposit_keys)) if ACC else "$^"
 
 
@@ -47,7 +52,7 @@ rule accuracy_deposit:
 
 rule accuracy_impact:
     input:
-        restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.manifest()['deposits'][wc.acckey]}/deposit.restart",
+        restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.deposit_of(wc.acckey)}/deposit.restart",
         decks=IMPACT_DECKS,
     output:
         run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
@@ -93,11 +98,26 @@ rule accuracy_analyse:
         "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q} -q > {log:q} 2>&1"
 
 
+# the seeds after the first: timed once
+use rule accuracy_impact as accuracy_impact_once with:
+    benchmark:
+        f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv"
+    wildcard_constraints:
+        acckey=ACC_KEYS_ONCE,
+
+
+use rule accuracy_analyse as accuracy_analyse_once with:
+    benchmark:
+        f"{ACC_OUT}/runs/{{acckey}}/benchmark_analyse.tsv"
+    wildcard_constraints:
+        acckey=ACC_KEYS_ONCE,
+
+
 # the live dump family: the same deck stepped by the post-processor; the "dump interval" is
 # then only the table interval (events, KE peaks and the spring source come from every step)
 rule accuracy_live:
     input:
-        restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.manifest()['deposits'][wc.acckey]}/deposit.restart",
+        restart=lambda wc: f"{ACC_OUT}/deposits/{ACC.deposit_of(wc.acckey)}/deposit.restart",
         decks=IMPACT_DECKS,
     output:
         run=f"{ACC_OUT}/runs/{{acckey}}/impact/run.json",
@@ -122,6 +142,13 @@ rule accuracy_live:
         " postproc live --tables {params.tables:q} --analyses {params.analyses:q}"
         " --table-every {params.table_every} --workers 2 --scene-name accuracy/{wildcards.acckey:q} --"
         " -var OUT {params.out:q} -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1"
+
+
+use rule accuracy_live as accuracy_live_once with:
+    benchmark:
+        f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv"
+    wildcard_constraints:
+        acckey=ACC_LIVE_KEYS_ONCE,
 
 
 rule accuracy_manifest:

@@ -16,6 +16,14 @@ largest G factor = the real material, largest sample) with the others at the def
 each family's errors are its own, and every variant of a family shares the reference's
 deposit wherever the family allows (all but ``g_scale``).
 
+With ``realisations: N`` every member runs on N sample seeds (realisation k has seed index
+``sample.seed + k - 1``, :func:`postproc.realisations.seed_of`; one deposit per G and seed, in
+``deposits/gG/r=00k``), in ``runs/SETTING/r=00k``. Member and reference share seed k (the same
+deposit, the same impact point): a paired design, whose differences isolate the setting.
+Live families (the dump family with ``live_dump_family``) run on seed 1 only: there every
+member is the same trajectory, analysed at every step, so the seed adds nothing to a
+comparison that is exact. Only seed 1 is timed ``timing_repeats`` times; the other seeds once.
+
 Planning only: which runs, which deposits, which deck variables (:func:`load_study`,
 :class:`Study`), and the helpers ``workflows/rules/accuracy.smk`` calls. The errors, costs,
 report and figure are ``accuracy_report.py`` beside this file.
@@ -30,6 +38,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from postproc.realisations import label as realisation_label
+from postproc.realisations import realisation
 from postproc.scene import (
     SceneError,
     check_semantics,
@@ -58,10 +68,15 @@ class Variant:
     family: str
     value: Any
     setting: dict[str, Any]
-    key: str
+    key: str  # the setting's folder; its runs are run_key(key, k) for k in seeds
     reference_key: str
     is_reference: bool
     live: bool = False
+    seeds: list[int] = field(default_factory=lambda: [1])  # realisation indices k (1-based)
+
+    @property
+    def run_keys(self) -> list[str]:
+        return [run_key(self.key, k) for k in self.seeds]
 
 
 @dataclass
@@ -81,30 +96,43 @@ class Study:
     timing_repeats: int = 1
     dump_fixed_time: bool = True
     scenes: dict[str, dict[str, Any]] = field(default_factory=dict)  # run key -> scene
+    realisations: int = 1
 
     @property
     def run_keys(self) -> list[str]:
-        return sorted({v.key for v in self.variants})
+        return sorted({k for v in self.variants for k in v.run_keys})
 
     @property
     def live_keys(self) -> list[str]:
         """Runs in the live mode (``postproc live``: tables straight from the run)."""
-        return sorted({v.key for v in self.variants if v.live})
+        return sorted({k for v in self.variants if v.live for k in v.run_keys})
 
     @property
     def file_keys(self) -> list[str]:
         """Runs in the files mode (LIGGGHTS writes dumps, ``postproc analyse`` reads them)."""
-        return sorted({v.key for v in self.variants if not v.live})
+        return sorted({k for v in self.variants if not v.live for k in v.run_keys})
+
+    @staticmethod
+    def timed(keys: list[str], repeated: bool) -> list[str]:
+        """The keys whose jobs are timed ``timing_repeats`` times (seed 1: ``repeated``) or once."""
+        first = realisation_label(1)
+        return [k for k in keys if (k.rsplit("/", 1)[-1] == first) == repeated]
 
     def table_every(self, key: str) -> int:
         return int(self.scenes[key]["numerics"]["table_every"])
 
     @property
     def deposit_keys(self) -> list[str]:
-        return sorted({deposit_label(self.setting_of(k)) for k in self.run_keys})
+        return sorted({self.deposit_of(k) for k in self.run_keys})
 
     def setting_of(self, key: str) -> dict[str, Any]:
-        return next(v.setting for v in self.variants if v.key == key)
+        """The setting of a run key (``SETTING/r=00k``) or of a setting folder."""
+        folder = key.split("/", 1)[0]
+        return next(v.setting for v in self.variants if v.key == folder)
+
+    def deposit_of(self, key: str) -> str:
+        """Deposit folder of a run key: one per G and seed (``g1/r=002``)."""
+        return f"{deposit_label(self.setting_of(key))}/{key.rsplit('/', 1)[-1]}"
 
     def impact_vars(self, key: str) -> dict[str, Any]:
         """Deck variables of one run (the Hertz bound of the study, no checkpoints)."""
@@ -115,7 +143,7 @@ class Study:
         return out
 
     def deposit_vars(self, dep: str) -> dict[str, Any]:
-        key = next(k for k in self.run_keys if deposit_label(self.setting_of(k)) == dep)
+        key = next(k for k in self.run_keys if self.deposit_of(k) == dep)
         return deposit_vars(self._deposit_scene(self.scenes[key]))
 
     def _deposit_scene(self, scene: dict[str, Any]) -> dict[str, Any]:
@@ -133,8 +161,9 @@ class Study:
                 "dt_hertz_fraction": self.dt_hertz_fraction, "defaults": self.defaults,
                 "min_crown_grains": self.min_crown_grains, "min_count": self.min_count,
                 "tolerance": self.tolerance, "dump_fixed_time": self.dump_fixed_time,
+                "realisations": self.realisations, "timing_repeats": self.timing_repeats,
                 "variants": [asdict(v) for v in self.variants],
-                "deposits": {k: deposit_label(self.setting_of(k)) for k in self.run_keys}}
+                "deposits": {k: self.deposit_of(k) for k in self.run_keys}}
 
 
 def _fmt(x: Any) -> str:
@@ -150,8 +179,22 @@ def run_label(setting: Mapping[str, Any], live: bool = False) -> str:
 
 
 def deposit_label(setting: Mapping[str, Any]) -> str:
-    """Folder name of a deposit: only the shear modulus changes it (``g0.1``)."""
+    """Folder name of a deposit's G: only the shear modulus (and the seed) changes it (``g0.1``)."""
     return f"g{_fmt(setting['g_scale'])}"
+
+
+def run_key(setting_key: str, k: int) -> str:
+    """Run key of realisation ``k`` of a setting: ``dt0.1_dump100_g1_100x50/r=001``."""
+    return f"{setting_key}/{realisation_label(k)}"
+
+
+def seed_scene(scene: dict[str, Any], k: int) -> dict[str, Any]:
+    """``scene`` on realisation ``k``'s sample seed (:func:`postproc.realisations.seed_of`), at
+    its own impact point; its ensemble section stays that of one run."""
+    single = copy.deepcopy(scene.get("ensemble") or {"realisations": 1, "vary": "seed", "x_span_rm": 0.0})
+    out = realisation({**scene, "ensemble": {**single, "realisations": max(k, 1), "vary": "seed"}}, k)
+    out["ensemble"] = single
+    return out
 
 
 def value_label(family: str, value: Any) -> str:
@@ -211,6 +254,7 @@ def load_study(config: Mapping[str, Any], source: str = "config",
     base = load_scene(scene_dir / f"{acc['scene']}.yaml")
     defaults = {**DEFAULTS, **(acc.get("defaults") or {})}
     base_size = defaults["size_rm"]
+    n_seeds = int(acc.get("realisations", 1))
     variants: list[Variant] = []
     scenes: dict[str, dict[str, Any]] = {}
     for family, values in acc["families"].items():
@@ -224,17 +268,19 @@ def load_study(config: Mapping[str, Any], source: str = "config",
                                  f"accuracy.defaults.size_rm = {base_size} (the impact trims the deposit)")
             setting = _with_dump_time(defaults, family, value, acc.get("dump_fixed_time", True))
             key = run_label(setting, live)
-            if key not in scenes:
-                scene = variant_scene(base, setting, acc["t_end"], live)
-                check_semantics(scene, f"{where} ({value_label(family, value)})")
-                scenes[key] = scene
+            seeds = [1] if live else list(range(1, n_seeds + 1))
+            for k in seeds:
+                if run_key(key, k) not in scenes:
+                    scene = seed_scene(variant_scene(base, setting, acc["t_end"], live), k)
+                    check_semantics(scene, f"{where} ({value_label(family, value)}, seed {scene['sample']['seed']})")
+                    scenes[run_key(key, k)] = scene
             variants.append(Variant(family, value, setting, key, run_label(ref_setting, live),
-                                    value == ref_value, live))
+                                    value == ref_value, live, seeds))
     return Study(acc["scene"], acc.get("out", "results/accuracy"), float(acc["t_end"]),
                  acc.get("dt_hertz_fraction"), defaults, variants,
                  int(acc.get("min_crown_grains", 20)), int(acc.get("min_count", 100)),
                  float(acc.get("tolerance", 0.02)), bool(acc.get("docs", False)),
-                 int(acc.get("timing_repeats", 1)), bool(acc.get("dump_fixed_time", True)), scenes)
+                 int(acc.get("timing_repeats", 1)), bool(acc.get("dump_fixed_time", True)), scenes, n_seeds)
 
 
 # --------------------------------------------------------------------------- workflow helpers
@@ -255,7 +301,8 @@ def report_outputs(study: Study | None) -> list[str]:
     """Files of the report rule: the study's tables and figure, and the docs if asked."""
     if study is None:
         return []
-    outs = [f"{study.out}/accuracy.csv", f"{study.out}/accuracy.md", f"{study.out}/pareto.png"]
+    outs = [f"{study.out}/{name}" for name in ("accuracy.csv", "accuracy_ensemble.csv", "accuracy_verdicts.csv",
+                                                "accuracy.md", "pareto.png")]
     if study.docs:
         outs += ["docs/accuracy.md", "docs/accuracy_pareto.png"]
     return outs

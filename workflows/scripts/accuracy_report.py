@@ -18,14 +18,19 @@ reference unless said otherwise:
   over the crowns present in both whose reference count is at least ``min_count``;
 * ``openings_stop_time``: ``crowns[k].openings_stop_time``, max over the crowns present in
   both whose reference openings count is at least ``min_count``;
-* ``restitution``: ``projectile.restitution_normal``;
+* ``restitution``: ``projectile.outcome.restitution_normal`` (defined for a rebound only);
 * ``energy_excess``: ``energy.max_excess`` of the variant itself, an absolute number (the
   largest relative energy surplus, <= 0 physically), not compared with the reference.
 
 A metric the reference lacks (None) is NaN for every variant of the family; a metric the
-variant lacks while the reference has it is +inf (a failure). Costs come from Snakemake
-``benchmark:`` files (wall ``s``, ``cpu_time``, ``max_rss``) of the impact and analyse jobs
-and from the sizes of the dumps.
+variant lacks while the reference has it is +inf (a failure). These relative errors are the
+*deterministic* comparison, on seed 1 (:func:`build_table`). With ``realisations`` > 1 the
+verdicts are paired equivalence tests against the reference's seed-to-seed spread
+(``accuracy_stats.py``, :func:`build_ensemble_table`), on the same metrics' values.
+
+Costs come from Snakemake ``benchmark:`` files (wall ``s``, ``cpu_time``, ``max_rss``) of seed
+1's impact and analyse jobs (medians over its repeats; the other seeds, timed once, are in the
+``*_s_seeds`` columns) and from the sizes of seed 1's dumps.
 """
 from __future__ import annotations
 
@@ -42,8 +47,17 @@ import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # accuracy_plan, however this is started
 
+# the paired test against the spread
+from accuracy_stats import (  # noqa: E402
+    DIFFERENT,
+    INDISTINGUISHABLE,
+    UNDECIDED,
+    metric_verdicts,
+    run_numbers,
+)
+
 # DEFAULTS and load_study are re-exported: the study is one module to its callers and tests
-from accuracy_plan import DEFAULTS, FAMILIES, _fmt, load_study, value_label  # noqa: E402, F401
+from accuracy_plan import DEFAULTS, FAMILIES, _fmt, load_study, run_key, value_label  # noqa: E402, F401
 
 log = logging.getLogger(__name__)
 
@@ -130,11 +144,15 @@ def metric_errors(var: Mapping[str, Any], ref: Mapping[str, Any], var_crowns: pd
             [rel_error(vc.get(k, {}).get("openings_stop_time"), rc[k].get("openings_stop_time")) for k in ks])
     else:
         out["openings_stop_time"] = math.nan
-    out["restitution"] = rel_error(var.get("projectile", {}).get("restitution_normal"),
-                                   ref.get("projectile", {}).get("restitution_normal"))
+    out["restitution"] = rel_error(_restitution(var), _restitution(ref))
     excess = var.get("energy", {}).get("max_excess")
     out["energy_excess"] = math.inf if excess is None else float(excess)
     return out
+
+
+def _restitution(summary: Mapping[str, Any]) -> float | None:
+    """The projectile outcome's normal restitution (None unless it rebounds)."""
+    return ((summary.get("projectile") or {}).get("outcome") or {}).get("restitution_normal")
 
 
 def worst(errors: Mapping[str, float]) -> tuple[str | None, float]:
@@ -167,6 +185,31 @@ def read_benchmark(path: Path) -> dict[str, float]:
             "max_rss": float(col("max_rss").max()), "n": int(len(rows))}
 
 
+def setting_costs(out: Path, variant: Mapping[str, Any]) -> dict[str, float]:
+    """Costs of one setting: seed 1's (wall and CPU times the medians over its ``timing_repeats``
+    repetitions, RSS the max), and for information the median wall times over every seed
+    (``*_s_seeds``: the other seeds are timed once, possibly while the machine was shared).
+    A live run's analyses are inside its impact job (analyse = 0)."""
+    per = []
+    for k in variant.get("seeds", [1]):
+        run_dir = Path(out) / "runs" / run_key(variant["key"], k)
+        imp = read_benchmark(run_dir / "benchmark_impact.tsv")
+        ana = read_benchmark(run_dir / "benchmark_analyse.tsv")
+        if variant.get("live"):
+            ana = {"s": 0.0, "cpu_time": 0.0, "max_rss": 0.0, "n": imp["n"]}
+        per.append((k, imp, ana))
+    _, imp, ana = next((p for p in per if p[0] == 1), per[0])
+
+    def med(rows: list[dict[str, float]]) -> float:
+        vals = [r["s"] for r in rows if math.isfinite(r["s"])]
+        return float(np.median(vals)) if vals else math.nan
+
+    return {"liggghts_s": imp["s"], "liggghts_cpu_s": imp["cpu_time"], "liggghts_max_rss_mb": imp["max_rss"],
+            "analyse_s": ana["s"], "analyse_cpu_s": ana["cpu_time"], "analyse_max_rss_mb": ana["max_rss"],
+            "timing_repeats": imp["n"], "liggghts_s_seeds": med([p[1] for p in per]),
+            "analyse_s_seeds": med([p[2] for p in per]), "timed_seeds": int(sum(p[1]["n"] > 0 for p in per))}
+
+
 def dump_bytes(impact_dir: Path) -> int:
     """Bytes of the dumps a run wrote (particles, contacts, final, projectile.txt)."""
     impact_dir = Path(impact_dir)
@@ -177,7 +220,8 @@ def dump_bytes(impact_dir: Path) -> int:
 # --------------------------------------------------------------------------- table and report
 
 def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataFrame:
-    """One row per (family, variant): parameters, every metric error, every cost."""
+    """One row per (family, variant): parameters, every metric error on seed 1 (the
+    deterministic comparison), every cost (:func:`setting_costs`)."""
     out = Path(root) / manifest["out"]
     cache: dict[str, tuple[dict, pd.DataFrame]] = {}
 
@@ -190,16 +234,12 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
 
     rows = []
     for v in manifest["variants"]:
-        summary, crowns = load(v["key"])
-        ref_summary, ref_crowns = load(v["reference_key"])
+        summary, crowns = load(run_key(v["key"], 1))
+        ref_summary, ref_crowns = load(run_key(v["reference_key"], 1))
         errors = metric_errors(summary, ref_summary, crowns, ref_crowns,
                                manifest["min_crown_grains"], manifest["min_count"])
-        run_dir = out / "runs" / v["key"]
+        run_dir = out / "runs" / run_key(v["key"], 1)
         run = json.loads((run_dir / "impact" / "run.json").read_text())
-        imp = read_benchmark(run_dir / "benchmark_impact.tsv")
-        ana = read_benchmark(run_dir / "benchmark_analyse.tsv")
-        if v.get("live"):  # postproc live: the analyses run inside the timed impact job
-            ana = {"s": 0.0, "cpu_time": 0.0, "max_rss": 0.0, "n": imp["n"]}
         s = v["setting"]
         worst_metric, worst_error = worst(errors)
         smooth = {m: e for m, e in errors.items() if m not in EVENT_METRICS}
@@ -215,12 +255,9 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
                "within_tolerance": within(errors, manifest["tolerance"]),
                "worst_metric_no_events": worst_metric_ne, "worst_error_no_events": worst_error_ne,
                "within_tolerance_no_events": within(smooth, manifest["tolerance"]),
-               "liggghts_s": imp["s"], "liggghts_cpu_s": imp["cpu_time"],
-               "liggghts_max_rss_mb": imp["max_rss"],
-               "analyse_s": ana["s"], "analyse_cpu_s": ana["cpu_time"], "analyse_max_rss_mb": ana["max_rss"],
-               "timing_repeats": imp["n"], "dump_bytes": dump_bytes(run_dir / "impact")}
+               **setting_costs(out, v), "dump_bytes": dump_bytes(run_dir / "impact")}
         row["total_s"] = row["liggghts_s"] + row["analyse_s"]
-        dep = manifest.get("deposits", {}).get(v["key"])
+        dep = manifest.get("deposits", {}).get(run_key(v["key"], 1))
         row["deposit"] = dep
         row["deposit_s"] = read_benchmark(out / "deposits" / dep / "benchmark.tsv")["s"] if dep else math.nan
         rows.append(row)
@@ -228,6 +265,152 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
     ref_total = table[table["is_reference"]].set_index("family")["total_s"]
     table["speedup_vs_reference"] = table["family"].map(ref_total) / table["total_s"]
     return table
+
+
+# --------------------------------------------------------------------------- against the spread
+
+#: Metric names of the verdict tables.
+METRIC_NAMES = {"ke_peak_time": "KE peak t", "ke_peak": "KE peak", "front_speed": "front c",
+                "openings": "openings", "weak_to_strong": "w->s", "strong_to_weak": "s->w",
+                "openings_stop_time": "open. stop t", "restitution": "restit.", "energy_excess": "energy excess"}
+
+
+def ensemble_variants(manifest: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The non-reference variants run on more than one seed: those the paired test judges."""
+    return [v for v in manifest["variants"] if not v["is_reference"] and len(v.get("seeds", [1])) > 1]
+
+
+def build_ensemble_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataFrame:
+    """One row per (ensemble variant, metric): the paired test of ``accuracy_stats.py`` over the
+    seeds the variant and its reference share (n pairs, mean difference and its 95 % CI, the
+    reference's seed-to-seed spread, paired t-test p, verdict; the crown shown for a per-crown
+    metric is the one nearest to failing)."""
+    out = Path(root) / manifest["out"]
+    cache: dict[str, dict[str, Any] | None] = {}
+
+    def numbers(key: str) -> dict[str, Any] | None:
+        if key not in cache:
+            tables = out / "runs" / key / "tables"
+            if (tables / "summary.json").is_file() and (tables / "crowns.parquet").is_file():
+                cache[key] = run_numbers(json.loads((tables / "summary.json").read_text()),
+                                         pd.read_parquet(tables / "crowns.parquet"))
+            else:
+                log.warning("%s: no tables; seed left out", tables)
+                cache[key] = None
+        return cache[key]
+
+    rows = []
+    for v in ensemble_variants(manifest):
+        ref = next(r for r in manifest["variants"] if r["family"] == v["family"] and r["is_reference"])
+        seeds = [k for k in v["seeds"] if k in ref["seeds"]]
+        results = metric_verdicts([numbers(run_key(v["key"], k)) for k in seeds],
+                                  [numbers(run_key(ref["key"], k)) for k in seeds],
+                                  manifest["min_crown_grains"], manifest["min_count"])
+        for metric, res in results.items():
+            rows.append({"family": v["family"], "variant": value_label(v["family"], v["value"]),
+                         "reference": value_label(ref["family"], ref["value"]), "metric": metric,
+                         "seeds": len(seeds), **{k: res.get(k) for k in (
+                             "crown", "n", "n_ref", "ref_mean", "ref_std", "mean_diff", "ci_low", "ci_high",
+                             "half", "margin", "ratio", "p_value", "verdict")}})
+    return pd.DataFrame(rows)
+
+
+def verdict_table(ens: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
+    """One row per ensemble variant: its verdict on every metric (``all``: indistinguishable on
+    every metric with a verdict; ``smooth``: the same without :data:`EVENT_METRICS`), the metrics
+    it fails and those without a verdict, and its costs from ``table``."""
+    if ens.empty:
+        return pd.DataFrame()
+    costs = table.set_index(["family", "variant"])
+    rows = []
+    for (family, variant), g in ens.groupby(["family", "variant"], sort=False):
+        verdicts = dict(zip(g["metric"], g["verdict"]))
+        failed = [m for m in METRICS if verdicts.get(m) == DIFFERENT]
+        undecided = [m for m in METRICS if verdicts.get(m) == UNDECIDED]
+        c = costs.loc[(family, variant)]
+        rows.append({"family": family, "variant": variant, **{f"verdict_{m}": verdicts.get(m) for m in METRICS},
+                     "indistinguishable": not failed,
+                     "indistinguishable_no_events": not [m for m in failed if m not in EVENT_METRICS],
+                     "failed": ",".join(failed), "undecided": ",".join(undecided),
+                     "worst_ratio": float(g["ratio"].max(skipna=True)) if g["ratio"].notna().any() else math.nan,
+                     "seeds": int(g["seeds"].iloc[0]), "total_s": float(c["total_s"]),
+                     "reference_total_s": float(c["total_s"] * c["speedup_vs_reference"]),
+                     "speedup_vs_reference": float(c["speedup_vs_reference"]),
+                     **{k: c[k] for k in ("dt_fraction", "dump_every", "g_scale", "length_rm", "depth_rm")}})
+    return pd.DataFrame(rows)
+
+
+def _rel(x: float, ref: float) -> str:
+    """``x`` as a percentage of |ref| (absolute when ref is 0 or undefined)."""
+    if x is None or not math.isfinite(x):
+        return "n/a"
+    if ref is None or not math.isfinite(ref) or ref == 0:
+        return f"{x:.2g} (abs.)"
+    return f"{100 * x / abs(ref):+.2g} %"
+
+
+def ensemble_markdown(ens: pd.DataFrame) -> str:
+    """The long verdict table: per variant and metric the paired test's numbers, in % of the
+    reference ensemble's mean."""
+    heads = ["family", "variant", "metric", "crown", "n", "mean diff", "95 % CI of the diff",
+             "ref. spread s_ref", "paired t p", "(abs(mean)+half)/s_ref", "verdict"]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for r in ens.itertuples():
+        crown = "" if r.crown is None or (isinstance(r.crown, float) and math.isnan(r.crown)) else f"{int(r.crown)}"
+        ci = "n/a" if not math.isfinite(r.half) else f"[{_rel(r.ci_low, r.ref_mean)}, {_rel(r.ci_high, r.ref_mean)}]"
+        p = "n/a" if not math.isfinite(r.p_value) else f"{r.p_value:.2g}"
+        ratio = "n/a" if not math.isfinite(r.ratio) else f"{r.ratio:.2g}"
+        verdict = f"**{r.verdict}**" if r.verdict == DIFFERENT else r.verdict
+        spread = _rel(r.ref_std, r.ref_mean).lstrip("+")
+        lines.append("| " + " | ".join([r.family, r.variant, METRIC_NAMES[r.metric], crown, f"{r.n}",
+                                         _rel(r.mean_diff, r.ref_mean), ci, spread, p, ratio, verdict]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def verdict_markdown(verdicts: pd.DataFrame) -> str:
+    """The compact verdict matrix: variant x metric, with costs."""
+    sym = {INDISTINGUISHABLE: "yes", DIFFERENT: "**no**", UNDECIDED: "n/a", None: ""}
+    heads = ["family", "variant", *(METRIC_NAMES[m] for m in METRICS), "all", "wall [s]", "ref. wall [s]",
+             "speed-up"]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for r in verdicts.itertuples():
+        cells = [r.family, r.variant, *(sym.get(getattr(r, f"verdict_{m}"), "") for m in METRICS),
+                 "yes" if r.indistinguishable else "**no**", f"{r.total_s:.1f}", f"{r.reference_total_s:.1f}",
+                 f"{r.speedup_vs_reference:.2f}x"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def indistinguishable_sentence(verdicts: pd.DataFrame, events: bool = True) -> str:
+    """The cheapest setting statistically indistinguishable from its family's finest on every
+    metric (``events=False``: on every metric but :data:`EVENT_METRICS`), in numbers."""
+    if verdicts.empty:
+        return "No family was run on more than one seed: no verdict against the spread."
+    col = "indistinguishable" if events else "indistinguishable_no_events"
+    what = "every metric" if events else "every metric but the event counts and the openings stop time"
+    n_seeds = int(verdicts["seeds"].min())
+
+    def numbers(r: Any) -> str:
+        extra = f"; no verdict (fewer than 2 pairs) on {r.undecided.replace(',', ', ')}" if r.undecided else ""
+        return (f"{r.family} = {r.variant} ({_setting_text(r)}), {r.total_s:.1f} s of LIGGGHTS + post-processing "
+                f"against {r.reference_total_s:.1f} s for its family's finest: {r.speedup_vs_reference:.1f}x "
+                f"faster{extra}.")
+
+    ok = verdicts[verdicts[col].astype(bool)]
+    head = f"Over {n_seeds} paired seeds, "
+    if len(ok):
+        r = next(ok.sort_values("total_s").itertuples())
+        verb = "is" if len(ok) == 1 else "are"
+        return (f"{head}{len(ok)} of the {len(verdicts)} settings tested {verb} statistically indistinguishable "
+                f"from their family's finest on {what}; the cheapest is {numbers(r)}")
+    def counted(failed: str) -> list[str]:
+        return [m for m in failed.split(",") if m and (events or m not in EVENT_METRICS)]
+
+    key = verdicts.assign(n_failed=verdicts["failed"].map(lambda f: len(counted(f))))
+    r = next(key.sort_values(["n_failed", "worst_ratio", "total_s"]).itertuples())
+    return (f"{head}none of the {len(verdicts)} settings tested is statistically indistinguishable from its "
+            f"family's finest on {what}; the closest, different on {', '.join(counted(r.failed))} only, is "
+            f"{numbers(r)}")
 
 
 def _pct(x: float) -> str:
@@ -339,30 +522,81 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
 
 
 def reference_facts(manifest: Mapping[str, Any], root: Path = Path(".")) -> dict[str, float]:
-    """Numbers the docs quote: the earliest openings stop time of the references' crowns as a
-    fraction of t_end, and the projectile's normal restitution in the references."""
+    """Numbers the docs quote, over every seed of the references: the earliest openings stop
+    time of their crowns as a fraction of t_end, the projectile outcome's normal restitution
+    (range) and how many reference runs rebound at all."""
     out = Path(root) / manifest["out"]
-    stops, rest = [], []
-    for key in sorted({v["reference_key"] for v in manifest["variants"]}):
-        summary = json.loads((out / "runs" / key / "tables" / "summary.json").read_text())
+    stops, rest, runs = [], [], 0
+    keys = sorted({run_key(v["key"], k) for v in manifest["variants"] if v["is_reference"]
+                   for k in v.get("seeds", [1])})
+    for key in keys:
+        path = out / "runs" / key / "tables" / "summary.json"
+        if not path.is_file():
+            continue
+        summary = json.loads(path.read_text())
+        runs += 1
         stops += [c["openings_stop_time"] for c in summary.get("crowns", []) if c.get("openings_stop_time")]
-        r = summary.get("projectile", {}).get("restitution_normal")
+        r = _restitution(summary)
         if r is not None:
             rest.append(r)
     return {"stop_fraction_min": min(stops) / manifest["t_end"] if stops else math.nan,
             "restitution_min": min(rest) if rest else math.nan,
-            "restitution_max": max(rest) if rest else math.nan}
+            "restitution_max": max(rest) if rest else math.nan,
+            "rebounds": len(rest), "reference_runs": runs}
+
+
+def deposit_costs(manifest: Mapping[str, Any], root: Path = Path(".")) -> dict[float, float]:
+    """Wall time of a deposit per G factor: the median over its seeds."""
+    out = Path(root) / manifest["out"]
+    by_g: dict[float, list[float]] = {}
+    for v in manifest["variants"]:
+        for k in v.get("seeds", [1]):
+            dep = manifest.get("deposits", {}).get(run_key(v["key"], k))
+            if dep:
+                by_g.setdefault(float(v["setting"]["g_scale"]), []).append(dep)
+    costs = {}
+    for g, deps in by_g.items():
+        times = [read_benchmark(out / "deposits" / d / "benchmark.tsv")["s"] for d in sorted(set(deps))]
+        times = [t for t in times if math.isfinite(t)]
+        costs[g] = float(np.median(times)) if times else math.nan
+    return costs
+
+
+TEST_TEXT = """A setting is **indistinguishable** from its family's finest on a metric when the 95 %
+confidence interval of the mean paired difference lies inside +- one seed-to-seed standard deviation of
+the reference ensemble on that metric. Member and reference run on the same seeds (seed k: the same
+deposit and impact point), so the differences d_k = v_k - r_k hold the effect of the setting, not of the
+sample; the interval is mean(d) +- t(0.975, n - 1) std(d) / sqrt(n) (Student t). This is an equivalence
+test (two one-sided tests at 2.5 % each) whose margin is the natural variability: a setting whose error
+is inside what a new sample changes anyway cannot be told from the finest by any study of this impact.
+The burden is on showing equivalence, so the test is conservative at small n (t(0.975, n - 1) / sqrt(n)
+is 1.24 for 5 pairs, 0.72 for 10): "different" may mean too few seeds, "indistinguishable" does not. The
+paired t-test p (H0: no mean difference) is given for information only; a large p is not equivalence.
+Per-crown metrics are tested crown by crown and pass only if every crown passes (intersection-union);
+the table shows the crown nearest to failing. Numbers a seed does not define (a normal restitution needs
+a rebound; crowns with too few grains or events) are compared over the seeds where both runs define
+them (n); fewer than 2 pairs give no verdict (n/a), which does not count against the setting. Differences
+and spreads are in % of the reference ensemble's mean (absolute when that mean is 0)."""
+
+
+LIVE_NOTE = ("The dump family ran on seed 1 only: live, its members are one trajectory analysed at every "
+             "step, so a comparison between them is exact and the seed adds nothing (its table is the "
+             "deterministic one below).")
 
 
 def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
-              facts: Mapping[str, float] | None = None) -> str:
+              facts: Mapping[str, float] | None = None, ens: pd.DataFrame | None = None,
+              dep_costs: Mapping[float, float] | None = None) -> str:
     """docs/accuracy.md: generated, not hand-edited."""
     facts = facts or {}
-    deps = table.drop_duplicates("deposit").dropna(subset=["deposit"])
-    deposits = ", ".join(f"G x{r.g_scale:g} {r.deposit_s:.0f} s"
-                         for r in deps.sort_values("g_scale").itertuples())
+    ens = pd.DataFrame() if ens is None else ens
+    verdicts = verdict_table(ens, table)
+    deposits = ", ".join(f"G x{g:g} {t:.0f} s" for g, t in sorted((dep_costs or {}).items()))
     stop = facts.get("stop_fraction_min", math.nan)
+    n_seeds = int(manifest.get("realisations", 1))
+    repeats = int(manifest.get("timing_repeats", 1))
     live_family = any(v.get("live") for v in manifest["variants"] if v["family"] == "dump_every")
+    ens_families = sorted({v["family"] for v in ensemble_variants(manifest)}, key=FAMILIES.index)
     dump_note = ("The dump family runs in the live mode (`postproc live`): every step is analysed "
                  "whatever its interval, which sets only the table rows; events, KE peaks and the "
                  "spring source come from every step, so what it measures is what the tables store "
@@ -377,8 +611,10 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
                  f"by t_end, and this metric's small errors say little." if stop >= 0.8 else
                  f"`openings_stop_time` is the time at which a crown reaches 99 % of its count at t_end "
                  f"(earliest in the references: {100 * stop:.0f} % of t_end).")
-    rest = (f" ({facts['restitution_min']:.3g} to {facts['restitution_max']:.3g} in the references)"
-            if math.isfinite(facts.get("restitution_min", math.nan)) else "")
+    rest = (f" ({facts['restitution_min']:.3g} to {facts['restitution_max']:.3g} in the "
+            f"{facts['rebounds']} of {facts['reference_runs']} reference runs where the projectile rebounds)"
+            if math.isfinite(facts.get("restitution_min", math.nan)) else
+            " (undefined: the projectile rebounds in no reference run)")
     d = manifest["defaults"]
     size = "x".join(_fmt(s) for s in d["size_rm"])
     hertz = manifest.get("dt_hertz_fraction")
@@ -387,6 +623,28 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
                 else "dump every dump_every steps, so their sampling in time changes with dt")
     short = (f"**Reduced study**: t_end = {manifest['t_end']:g} s, not the paper's 3 s. "
              if manifest["t_end"] < 3 else "")
+    if verdicts.empty:
+        spread = ("## Verdicts against the seed-to-seed spread\n\nNo family was run on more than one seed "
+                  "(`accuracy.realisations`): no verdict against the spread.\n")
+    else:
+        spread = f"""## Verdicts against the seed-to-seed spread
+
+The {', '.join(ens_families)} families ran on {n_seeds} sample seeds each (seed k = the scene's seed + k - 1,
+a deposit per G and seed; the size family trims seed k's full-size deposit).
+{LIVE_NOTE if live_family else ""}
+
+{TEST_TEXT}
+
+**{indistinguishable_sentence(verdicts)}**
+
+{indistinguishable_sentence(verdicts, events=False)}
+
+Verdict per metric ("yes": indistinguishable; costs as in the deterministic table):
+
+{verdict_markdown(verdicts)}
+The paired tests:
+
+{ensemble_markdown(ens)}"""
     return f"""# What accuracy costs in time
 
 <!-- generated by `python workflows/scripts/accuracy_report.py {manifest['out']}/manifest.json --docs docs`
@@ -397,59 +655,75 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
 (dt = {_fmt(d['dt_fraction'])} t_R, dumps every {_fmt(d['dump_every'])} steps, G x{_fmt(d['g_scale'])},
 {size} Rm). The reference of each family is its finest member with the others at the defaults
 (smallest dt, densest dumps, the real G, the largest sample), so that each family's error is
-its own and all its members share one deposit (the G family needs one deposit per G).
+its own and all its members share one deposit per seed (the G family needs one deposit per G and seed).
 {f"The Hertz bound on dt is lifted to {hertz:g} t_H so that dt_fraction alone sets dt." if hertz else ""}
 
-Errors are relative, |v - r| / |r|, against the family's reference: KE-peak time and value are
-the max over the crowns with at least {manifest['min_crown_grains']} grains in both runs; event counts
-(openings, weak->strong, strong->weak, final cumulative values per crown) and the openings stop
-time are the max over the crowns whose reference count is at least {manifest['min_count']};
-the energy excess is the variant's own `energy.max_excess` (absolute). Costs are Snakemake
-benchmark measurements on a shared 2-core machine (noisy; each timed job had both cores).
+{spread}
+## Deterministic comparison (seed 1)
 
-**{cheapest_sentence(table, manifest['tolerance'])}**
+Every family on seed 1, as a single trajectory. Errors are relative, |v - r| / |r|, against the family's
+reference: KE-peak time and value are the max over the crowns with at least {manifest['min_crown_grains']}
+grains in both runs; event counts (openings, weak->strong, strong->weak, final cumulative values per crown)
+and the openings stop time are the max over the crowns whose reference count is at least
+{manifest['min_count']}; the energy excess is the variant's own `energy.max_excess` (absolute); "within" is
+within {100 * manifest['tolerance']:g} % on every metric.
+
+{cheapest_sentence(table, manifest['tolerance'])}
 
 {cheapest_sentence(table, manifest['tolerance'], events=False)}
 
-Reading the table:
+{markdown_table(table)}
+![error vs wall time, seed 1]({png_name})
+
+Reading the tables:
 
 * DEM granular flows are chaotic: a different dt (or G, or sample) gives a different sequence
   of contacts, so per-contact event counts (openings, transfers) diverge between such variants
-  even when the energy propagation agrees; their errors are the divergence of two equally valid
-  trajectories, not a convergence error. {dump_note}
+  even when the energy propagation agrees; on one seed their errors are the divergence of two equally
+  valid trajectories, not a convergence error, and no setting stays within {100 * manifest['tolerance']:g} %
+  on them. Against the spread the question is whether that divergence is larger than what a new sample
+  changes. {dump_note}
 * The dt and G families {sampling}.
   In the files mode a KE-peak time is known to one dump interval: at {_fmt(d['dump_every'])} steps that is a
-  large part of the few-ms peak times of the inner crowns.
+  large part of the few-ms peak times of the inner crowns, and its seed-to-seed spread can be one frame.
 * Per-crown errors are the max over crowns, often set by an outer, low-energy crown; the
-  projectile's normal restitution is small{rest}, so a small change in it is a large
+  projectile's normal restitution (`projectile.outcome`) is small{rest}, so a small change in it is a large
   relative error.
 * {stop_note}
 * `energy excess` is the largest (e_total - e_input) / e_input of the variant (0 at release, so
-  0 means no surplus ever); it is absolute, not relative to the reference.
-* Costs: LIGGGHTS and `postproc analyse` wall times are medians over
-  {int(table["timing_repeats"].max()) if "timing_repeats" in table else 1} repetition(s), CPU is
-  their sum, RSS the larger peak; "dumps" is what the run wrote (particles, contacts, projectile).
-  speed-up = reference wall time / variant wall time (LIGGGHTS + analyse). The deposits are
-  not counted in the rows (one per G, shared by the other families): {deposits}.
-
-{markdown_table(table)}
-![error vs wall time]({png_name})
+  0 means no surplus ever); in the deterministic table it is absolute, not relative to the reference.
+* Costs (both tables): seed 1's LIGGGHTS and `postproc analyse` wall times, medians over {repeats}
+  repetitions (the other seeds ran once, partly while the machine was shared with another study; their
+  medians are the `*_s_seeds` columns of accuracy.csv); CPU is their sum, RSS the larger peak; "dumps" is
+  what seed 1's run wrote (particles, contacts, projectile). speed-up = reference wall
+  time / variant wall time (LIGGGHTS + analyse), on a shared 2-core machine (noisy; each timed job had both
+  cores). The deposits are not counted in the rows (one per G and seed, shared by the other families;
+  median over seeds): {deposits}.
 """
 
 
 def write_report(manifest_path: Path, out: Path, docs: Path | None = None,
                  root: Path = Path(".")) -> dict[str, Path]:
-    """accuracy.csv, accuracy.md, pareto.png in ``out`` (and docs/accuracy.md + png)."""
+    """accuracy.csv (seed 1), accuracy_ensemble.csv (paired tests), accuracy_verdicts.csv,
+    accuracy.md, pareto.png in ``out`` (and docs/accuracy.md + png)."""
     from postproc.io.atomic import atomic_write_text
 
     manifest = json.loads(Path(manifest_path).read_text())
     table = build_table(manifest, root)
+    ens = build_ensemble_table(manifest, root)
+    verdicts = verdict_table(ens, table)
     out = Path(out)
     written = {}
     atomic_write_text(out / "accuracy.csv", table.to_csv(index=False))
     written["csv"] = out / "accuracy.csv"
+    atomic_write_text(out / "accuracy_ensemble.csv", ens.to_csv(index=False))
+    written["ensemble_csv"] = out / "accuracy_ensemble.csv"
+    atomic_write_text(out / "accuracy_verdicts.csv", verdicts.to_csv(index=False))
+    written["verdicts_csv"] = out / "accuracy_verdicts.csv"
     md = (f"# Accuracy study: {manifest['scene']}, t_end {manifest['t_end']:g} s\n\n"
-          f"{cheapest_sentence(table, manifest['tolerance'])}\n\n"
+          f"{indistinguishable_sentence(verdicts)}\n\n"
+          + (f"{verdict_markdown(verdicts)}\n{ensemble_markdown(ens)}\n" if not verdicts.empty else "")
+          + f"Seed 1: {cheapest_sentence(table, manifest['tolerance'])}\n\n"
           f"{cheapest_sentence(table, manifest['tolerance'], events=False)}\n\n{markdown_table(table)}")
     atomic_write_text(out / "accuracy.md", md)
     written["md"] = out / "accuracy.md"
@@ -459,7 +733,8 @@ def write_report(manifest_path: Path, out: Path, docs: Path | None = None,
         written["docs_png"] = pareto_figure(table, docs / "accuracy_pareto.png", manifest["tolerance"],
                                             dpi=80)
         atomic_write_text(docs / "accuracy.md", docs_text(table, manifest, "accuracy_pareto.png",
-                                                           reference_facts(manifest, root)))
+                                                           reference_facts(manifest, root), ens,
+                                                           deposit_costs(manifest, root)))
         written["docs_md"] = docs / "accuracy.md"
     return written
 
