@@ -75,8 +75,8 @@ def test_tiny_study_end_to_end(workflow_copy: Path) -> None:
     ens = pd.read_csv(out / "accuracy_ensemble.csv", dtype={"variant": str})
     assert sorted(set(ens["family"])) == ["dt_fraction", "g_scale", "size_rm"]
     assert len(ens) == 3 * 9 and (ens["seeds"] == 2).all()
-    assert set(ens["verdict"]) <= {"indistinguishable", "different", "n/a"}
-    decided = ens[ens["verdict"] != "n/a"]
+    assert set(ens["verdict"]) <= {"indistinguishable", "different", "undecided"}
+    decided = ens[ens["verdict"] != "undecided"]
     assert (decided["n"] == 2).all() and (decided["n_ref"] == 2).all()
     assert (decided["ci_low"] <= decided["mean_diff"]).all() and (decided["mean_diff"] <= decided["ci_high"]).all()
     # the two seeds are two samples: the reference's numbers do differ between them

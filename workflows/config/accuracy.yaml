@@ -32,9 +32,10 @@ accuracy:
   timing_repeats: 3      # seed 1's impact and analyse jobs run 3 times; costs are its medians
   # every member on 6 sample seeds (seed k = the scene's seed + k - 1, a deposit per G and seed),
   # paired with its reference on the same seed; verdicts: equivalence within the reference's
-  # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 8 seeds: a seed costs ~2 min of
-  # deposits and ~2.5 min of impacts on 2 cores, so the study is about 50 min; with 8 pairs the
-  # 95 % half-width is 0.84 std(d) (1.05 with 6, 1.24 with 5). The live dump family runs on seed 1
-  # only (deterministic: its members are one trajectory)
-  realisations: 8
+  # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 6 seeds: a seed costs ~2 min of
+  # deposits and ~2.5 min of impacts on 2 cores (far more on a shared machine), so the study is
+  # about 45 min; with 6 pairs the 95 % half-width is 1.05 std(d) (0.84 with 8, 0.72 with 10):
+  # the test is conservative. The live dump family runs on seed 1 only (deterministic: its
+  # members are one trajectory)
+  realisations: 6
   docs: true

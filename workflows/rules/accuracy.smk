@@ -6,8 +6,10 @@
 # Timed jobs (impact, analyse) take both cores, so they run one at a time and their
 # benchmark files are not skewed by a second job of this study (the machine may still be shared).
 # With accuracy.realisations = N, runs are runs/SETTING/r=00k on deposits/gG/r=00k (seed k);
-# seed 1 is timed timing_repeats times (rules accuracy_impact, _analyse, _live), the other
-# seeds once (the *_once copies of those rules).
+# seed 1 is timed timing_repeats times, alone on both cores (rules accuracy_impact, _analyse,
+# _live): its times are the study's costs. The other seeds (the *_once copies) and the deposits
+# are not costs of a setting: they run on one core each, two at a time (a sweep of 1-rank runs
+# is faster than one 2-rank run after another on 2 cores, benchmark P5), and are timed once.
 
 sys.path.insert(0, str(BASEDIR / "workflows" / "scripts"))
 
@@ -40,7 +42,7 @@ rule accuracy_deposit:
         accdep=ACC_DEPS,
     conda:
         "../envs/simulate.yaml"
-    threads: 2
+    threads: 1
     params:
         out=output_dir,
         vars=lambda wc: var_args(ACC.deposit_vars(wc.accdep)),
@@ -104,6 +106,7 @@ use rule accuracy_impact as accuracy_impact_once with:
         f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv"
     wildcard_constraints:
         acckey=ACC_KEYS_ONCE,
+    threads: 1
 
 
 use rule accuracy_analyse as accuracy_analyse_once with:
@@ -111,6 +114,7 @@ use rule accuracy_analyse as accuracy_analyse_once with:
         f"{ACC_OUT}/runs/{{acckey}}/benchmark_analyse.tsv"
     wildcard_constraints:
         acckey=ACC_KEYS_ONCE,
+    threads: 1
 
 
 # the live dump family: the same deck stepped by the post-processor; the "dump interval" is
@@ -149,6 +153,7 @@ use rule accuracy_live as accuracy_live_once with:
         f"{ACC_OUT}/runs/{{acckey}}/benchmark_impact.tsv"
     wildcard_constraints:
         acckey=ACC_LIVE_KEYS_ONCE,
+    threads: 1
 
 
 rule accuracy_manifest:

@@ -302,7 +302,8 @@ def report_outputs(study: Study | None) -> list[str]:
     if study is None:
         return []
     outs = [f"{study.out}/{name}" for name in ("accuracy.csv", "accuracy_ensemble.csv", "accuracy_verdicts.csv",
-                                                "accuracy.md", "pareto.png")]
+                                                "accuracy.md", "pareto.png", "spread.png")]
     if study.docs:
-        outs += ["docs/accuracy.md", "docs/accuracy_pareto.png"]
+        outs += ["docs/accuracy.md", "docs/accuracy_summary.md", "docs/accuracy_pareto.png",
+                 "docs/accuracy_spread.png"]
     return outs

@@ -28,7 +28,7 @@ in the other direction either). The tables show the crown with the largest
 ``(|mean d| + half-width) / s_ref``. Numbers undefined in a seed (a normal restitution needs a
 rebound; a crown may hold too few grains or too few events) are compared over the seeds where
 both runs define them; ``n`` is shown, and fewer than 2 pairs (or a reference spread from
-fewer than 2 seeds) give no verdict (``n/a``), which does not count against the setting.
+fewer than 2 seeds) give no verdict (``undecided``, n/a in the tables), which does not count against the setting.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from postproc.ensemble import t_quantile
 
 INDISTINGUISHABLE = "indistinguishable"
 DIFFERENT = "different"
-UNDECIDED = "n/a"
+UNDECIDED = "undecided"
 #: Relative floor of the margin: a reference whose seeds all give the same number (a KE-peak
 #: time on the same frame) has s_ref = 0, and two runs then agree only up to rounding.
 ROUNDING = 1e-9
@@ -110,7 +110,7 @@ def paired_test(values: Sequence[float], refs: Sequence[float],
 
 def combine(results: Mapping[Any, Mapping[str, Any]]) -> tuple[Any, dict[str, Any] | None]:
     """One metric's verdict over its items (crowns): ``different`` if any item is, else
-    ``indistinguishable`` if any item has a verdict, else ``n/a``; with the item shown, the one
+    ``indistinguishable`` if any item has a verdict, else ``undecided``; with the item shown, the one
     of largest ratio among those with a verdict (or the first, when none has)."""
     if not results:
         return None, None
