@@ -35,7 +35,8 @@ bench: setup
 bench-quick: setup
 	$(PYTHON) benchmarks --quick $(BENCH_ARGS)
 
-# accuracy against cost -> results/accuracy/, docs/accuracy.md (about an hour)
+# accuracy against cost on 5 seeds -> results/accuracy/, docs/accuracy.md, docs/accuracy_summary.md
+# (about 45 min on 2 quiet cores; then scripts/gen_readme.py for the README section)
 accuracy: setup
 	$(SNAKEMAKE) --cores $(CORES) --rerun-incomplete accuracy --configfile workflows/config/accuracy.yaml
 

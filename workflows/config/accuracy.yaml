@@ -30,12 +30,12 @@ accuracy:
   min_count: 100         # event counts: only crowns whose reference count is >= 100
   tolerance: 0.02
   timing_repeats: 3      # seed 1's impact and analyse jobs run 3 times; costs are its medians
-  # every member on 6 sample seeds (seed k = the scene's seed + k - 1, a deposit per G and seed),
+  # every member on 5 sample seeds (seed k = the scene's seed + k - 1, a deposit per G and seed),
   # paired with its reference on the same seed; verdicts: equivalence within the reference's
-  # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 6 seeds: a seed costs ~2 min of
-  # deposits and ~2.5 min of impacts on 2 cores (far more on a shared machine), so the study is
-  # about 45 min; with 6 pairs the 95 % half-width is 1.05 std(d) (0.84 with 8, 0.72 with 10):
-  # the test is conservative. The live dump family runs on seed 1 only (deterministic: its
-  # members are one trajectory)
-  realisations: 6
+  # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 5 seeds: a seed costs ~2 min of
+  # deposits and ~2.5 min of impacts on 2 quiet cores (up to 8x that on a shared machine); with
+  # 5 pairs the 95 % half-width is 1.24 std(d) (1.05 with 6, 0.84 with 8): the test is
+  # conservative. The live dump family runs on seed 1 only (deterministic: its members are one
+  # trajectory)
+  realisations: 5
   docs: true

@@ -19,7 +19,8 @@ deposit wherever the family allows (all but ``g_scale``).
 With ``realisations: N`` every member runs on N sample seeds (realisation k has seed index
 ``sample.seed + k - 1``, :func:`postproc.realisations.seed_of`; one deposit per G and seed, in
 ``deposits/gG/r=00k``), in ``runs/SETTING/r=00k``. Member and reference share seed k (the same
-deposit, the same impact point): a paired design, whose differences isolate the setting.
+deposit but in the G family, where a softer G is another packing of the same poured grains; the
+same impact point): a paired design, whose differences isolate the setting.
 Live families (the dump family with ``live_dump_family``) run on seed 1 only: there every
 member is the same trajectory, analysed at every step, so the seed adds nothing to a
 comparison that is exact. Only seed 1 is timed ``timing_repeats`` times; the other seeds once.

@@ -400,9 +400,9 @@ def indistinguishable_sentence(verdicts: pd.DataFrame, events: bool = True) -> s
     head = f"Over {n_seeds} paired seeds, "
     if len(ok):
         r = next(ok.sort_values("total_s").itertuples())
-        verb = "is" if len(ok) == 1 else "are"
+        verb, whose = ("is", "its") if len(ok) == 1 else ("are", "their")
         return (f"{head}{len(ok)} of the {len(verdicts)} settings tested {verb} statistically indistinguishable "
-                f"from their family's finest on {what}; the cheapest is {numbers(r)}")
+                f"from {whose} family's finest on {what}; the cheapest is {numbers(r)}")
     def counted(failed: str) -> list[str]:
         return [m for m in failed.split(",") if m and (events or m not in EVENT_METRICS)]
 
@@ -701,7 +701,8 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
         spread = f"""## Verdicts against the seed-to-seed spread
 
 The {', '.join(ens_families)} families ran on {n_seeds} sample seeds each (seed k = the scene's seed + k - 1,
-a deposit per G and seed; the size family trims seed k's full-size deposit).
+a deposit per G and seed; the size family trims seed k's full-size deposit). A softer G is another
+packing: the G family's members share the reference's seed (the same grains poured), not its deposit.
 {LIVE_NOTE if live_family else ""}
 
 {TEST_TEXT}
