@@ -81,7 +81,7 @@ def test_missing_values() -> None:
 
 
 def _row(family, variant, ref, total, worst_error, ok):
-    return {"family": family, "variant": variant, "is_reference": ref, "total_s": total,
+    return {"family": family, "variant": variant, "is_reference": ref, "total_s": total, "total_cpu_s": total,
             "worst_error": worst_error, "worst_metric": "ke_peak", "within_tolerance": ok,
             "worst_error_no_events": worst_error, "worst_metric_no_events": "ke_peak",
             "within_tolerance_no_events": ok,
@@ -173,7 +173,7 @@ def test_missing_section() -> None:
         acc.load_study({"scenes": ["demo"]}, "cfg")
 
 
-def _write_run(root: Path, key: str, summary, crowns, seconds: float) -> None:
+def _write_run(root: Path, key: str, summary, crowns, seconds: float, cpu_lines: str | None = None) -> None:
     run = root / "study" / "runs" / key
     (run / "tables").mkdir(parents=True)
     (run / "impact").mkdir()
@@ -185,6 +185,8 @@ def _write_run(root: Path, key: str, summary, crowns, seconds: float) -> None:
         (run / f"benchmark_{phase}.tsv").write_text(
             "s\th:m:s\tmax_rss\tmax_vms\tmax_uss\tmax_pss\tio_in\tio_out\tmean_load\tcpu_time\n"
             f"{s}\t0:00:10\t50.5\t1\t1\t1\t0\t0\t90\t{s - 0.5}\n")
+    if cpu_lines is not None:  # bash's time, "wall user sys" per execution
+        (run / "cpu_impact.txt").write_text(cpu_lines)
 
 
 def _scaled(summary, crowns, f):
@@ -205,7 +207,8 @@ def test_report_from_hand_made_runs(tmp_path: Path) -> None:
     and a dt family on 3 seeds whose cheaper member is within the seed-to-seed spread of its
     reference on every metric but the KE peak (the verdict table)."""
     _write_run(tmp_path, "ref/r=001", REF, REF_CROWNS, 40.0)
-    _write_run(tmp_path, "var/r=001", VAR, VAR_CROWNS, 10.0)
+    # the CPU time of bash's time (median of 3 executions: 9.5 s) wins over the benchmark's sample
+    _write_run(tmp_path, "var/r=001", VAR, VAR_CROWNS, 10.0, "30.0 9.0 0.5\n31.0 9.5 0.5\n29.0 8.0 0.25\n")
     for k, f in ((1, 1.0), (2, 1.1), (3, 0.85)):        # the reference's seeds: a 10-15 % spread
         ref, ref_crowns = _scaled(REF, REF_CROWNS, f)
         var, var_crowns = _scaled(REF, REF_CROWNS, f * (1 + 0.001 * (k - 2)))  # 0.1 % off, seed by seed
@@ -229,12 +232,14 @@ def test_report_from_hand_made_runs(tmp_path: Path) -> None:
     assert dump["err_openings"].tolist() == [0.0, pytest.approx(0.2)]
     assert dump["liggghts_s"].tolist() == [40.0, 10.0] and dump["dump_bytes"].tolist() == [1000, 1000]
     assert dump["total_s"].tolist() == [41.0, 11.0]
-    assert dump["speedup_vs_reference"].tolist() == [1.0, pytest.approx(41 / 11)]
+    # the speed-up is a ratio of CPU times: (39.5 + 0.5) / (9.5 + 0.5)
+    assert dump["liggghts_cpu_s"].tolist() == [39.5, 9.5]
+    assert dump["speedup_vs_reference"].tolist() == [1.0, pytest.approx(40 / 10.0)]
     # the costs of a family on 3 seeds are seed 1's; the medians over the seeds are beside them
     dt = table[table["family"] == "dt_fraction"].set_index("variant")
     assert dt.loc["0.1", "liggghts_s"] == 5.0 and dt.loc["0.025", "liggghts_s"] == 21.0
     assert dt.loc["0.1", "liggghts_s_seeds"] == 6.0 and dt.loc["0.025", "liggghts_s_seeds"] == 22.0
-    assert dt.loc["0.1", "speedup_vs_reference"] == pytest.approx(22 / 6)
+    assert dt.loc["0.1", "speedup_vs_reference"] == pytest.approx(21 / 5)
     # the paired tests: only the dt family's cheaper member is judged
     ens = pd.read_csv(written["ensemble_csv"], dtype={"variant": str})
     assert set(ens["variant"]) == {"0.1"} and (ens["seeds"] == 3).all()
@@ -248,7 +253,7 @@ def test_report_from_hand_made_runs(tmp_path: Path) -> None:
     docs = written["docs_md"].read_text()
     assert "none of the 1 settings tested is statistically indistinguishable" in docs
     assert "the closest, different on ke_peak only, is dt_fraction = 0.1" in docs
-    assert "6.0 s of LIGGGHTS + post-processing against 22.0 s" in docs and "3.7x faster" in docs
+    assert "5.0 s of CPU time (LIGGGHTS + post-processing) against 21.0 s" in docs and "4.2x faster" in docs
     assert "None of the 2 non-reference variants" in docs  # seed 1: nothing within 2 %
     assert written["png"].stat().st_size > 1000 and written["docs_png"].stat().st_size > 1000
 
@@ -273,4 +278,4 @@ def test_report_names_the_cheapest_indistinguishable_setting(tmp_path: Path) -> 
     docs = written["docs_md"].read_text()
     assert ("2 of the 2 settings tested are statistically indistinguishable from their family's finest on "
             "every metric; the cheapest is dt_fraction = 0.2") in docs
-    assert "6.0 s of LIGGGHTS + post-processing against 31.0 s for its family's finest: 5.2x faster" in docs
+    assert "5.0 s of CPU time (LIGGGHTS + post-processing) against 30.0 s for its family's finest: 6.0x faster" in docs

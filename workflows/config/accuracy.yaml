@@ -29,7 +29,7 @@ accuracy:
   min_crown_grains: 20   # crowns with fewer grains are left out of the per-crown errors
   min_count: 100         # event counts: only crowns whose reference count is >= 100
   tolerance: 0.02
-  timing_repeats: 3      # seed 1's impact and analyse jobs run 3 times; costs are its medians
+  timing_repeats: 1      # seed 1 timed once: the costs are CPU times (user + sys), stable on a shared machine
   # every member on 5 sample seeds (seed k = the scene's seed + k - 1, a deposit per G and seed),
   # paired with its reference on the same seed; verdicts: equivalence within the reference's
   # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 5 seeds: a seed costs ~2 min of

@@ -10,6 +10,9 @@
 # _live): its times are the study's costs. The other seeds (the *_once copies) and the deposits
 # are not costs of a setting: they run on one core each, two at a time (a sweep of 1-rank runs
 # is faster than one 2-rank run after another on 2 cores, benchmark P5), and are timed once.
+# Every timed command also appends "wall user sys" [s] (bash's time, children included) to
+# runs/KEY/cpu_{impact,analyse}.txt: CPU time is the cost on a shared machine, where a
+# low-priority job's wall time says more about the other jobs than about it.
 
 sys.path.insert(0, str(BASEDIR / "workflows" / "scripts"))
 
@@ -71,10 +74,11 @@ rule accuracy_impact:
         out=output_dir,
         vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
         liggghts=lambda wc: liggghts_command(wc, 1),
+        cpu=lambda wc: f"{ACC_OUT}/runs/{wc.acckey}/cpu_impact.txt",
     shell:
-        "rm -f {params.out:q}/*.dump {params.out:q}/projectile.txt;"
-        " {params.liggghts} -in decks/impact.lig -var OUT {params.out:q}"
-        " -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1"
+        "rm -f {params.out:q}/*.dump {params.out:q}/projectile.txt; TIMEFORMAT='%R %U %S';"
+        " {{ time {params.liggghts} -in decks/impact.lig -var OUT {params.out:q}"
+        " -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1 ; }} 2>> {params.cpu:q}"
         " && postproc provenance {params.out:q} --scene-name accuracy/{wildcards.acckey:q} >> {log:q} 2>&1"
 
 
@@ -96,8 +100,10 @@ rule accuracy_analyse:
         run_dir=input_dir,
         out=output_dir,
         analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
+        cpu=lambda wc: f"{ACC_OUT}/runs/{wc.acckey}/cpu_analyse.txt",
     shell:
-        "postproc analyse {params.run_dir:q} --out {params.out:q} --analyses {params.analyses:q} -q > {log:q} 2>&1"
+        "TIMEFORMAT='%R %U %S'; {{ time postproc analyse {params.run_dir:q} --out {params.out:q}"
+        " --analyses {params.analyses:q} -q > {log:q} 2>&1 ; }} 2>> {params.cpu:q}"
 
 
 # the seeds after the first: timed once
@@ -141,11 +147,12 @@ rule accuracy_live:
         vars=lambda wc: var_args(ACC.impact_vars(wc.acckey)),
         analyses=lambda wc: ",".join(table_analyses(ACC.scenes[wc.acckey])),
         table_every=lambda wc: ACC.table_every(wc.acckey),
+        cpu=lambda wc: f"{ACC_OUT}/runs/{wc.acckey}/cpu_impact.txt",
     shell:
-        "rm -f {params.out:q}/run.json {params.tables:q}/summary.json;"
-        " postproc live --tables {params.tables:q} --analyses {params.analyses:q}"
+        "rm -f {params.out:q}/run.json {params.tables:q}/summary.json; TIMEFORMAT='%R %U %S';"
+        " {{ time postproc live --tables {params.tables:q} --analyses {params.analyses:q}"
         " --table-every {params.table_every} --workers 2 --scene-name accuracy/{wildcards.acckey:q} --"
-        " -var OUT {params.out:q} -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1"
+        " -var OUT {params.out:q} -var DEPOSIT {input.restart:q} {params.vars} > {log:q} 2>&1 ; }} 2>> {params.cpu:q}"
 
 
 use rule accuracy_live as accuracy_live_once with:

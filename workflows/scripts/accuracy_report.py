@@ -185,29 +185,57 @@ def read_benchmark(path: Path) -> dict[str, float]:
             "max_rss": float(col("max_rss").max()), "n": int(len(rows))}
 
 
+def read_cpu(path: Path) -> dict[str, float]:
+    """``runs/KEY/cpu_{impact,analyse}.txt``: one line ``wall user sys`` [s] per timed execution
+    (bash's ``time``, children included); the medians of the wall time and of user + sys, and the
+    number of lines ``n`` (NaN, 0 if absent)."""
+    path = Path(path)
+    rows = []
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            parts = line.split()
+            if len(parts) == 3:
+                try:
+                    rows.append([float(x) for x in parts])
+                except ValueError:
+                    continue
+    if not rows:
+        return {"wall": math.nan, "cpu": math.nan, "n": 0}
+    arr = np.array(rows)
+    return {"wall": float(np.median(arr[:, 0])), "cpu": float(np.median(arr[:, 1] + arr[:, 2])), "n": len(rows)}
+
+
 def setting_costs(out: Path, variant: Mapping[str, Any]) -> dict[str, float]:
-    """Costs of one setting: seed 1's (wall and CPU times the medians over its ``timing_repeats``
-    repetitions, RSS the max), and for information the median wall times over every seed
-    (``*_s_seeds``: the other seeds are timed once, possibly while the machine was shared).
-    A live run's analyses are inside its impact job (analyse = 0)."""
+    """Costs of one setting, seed 1's: wall times the medians over its ``timing_repeats``
+    repetitions (Snakemake benchmark), CPU times (user + sys of the job, children included)
+    from ``cpu_*.txt`` when it was recorded (else the benchmark's sampled ``cpu_time``), RSS the
+    max; for information the medians of the wall and CPU times over every seed
+    (``*_s_seeds``, ``*_cpu_s_seeds``). A live run's analyses are inside its impact job."""
     per = []
     for k in variant.get("seeds", [1]):
         run_dir = Path(out) / "runs" / run_key(variant["key"], k)
         imp = read_benchmark(run_dir / "benchmark_impact.tsv")
         ana = read_benchmark(run_dir / "benchmark_analyse.tsv")
+        for bench, name in ((imp, "impact"), (ana, "analyse")):
+            cpu = read_cpu(run_dir / f"cpu_{name}.txt")
+            if cpu["n"]:
+                bench["cpu_time"] = cpu["cpu"]
         if variant.get("live"):
             ana = {"s": 0.0, "cpu_time": 0.0, "max_rss": 0.0, "n": imp["n"]}
         per.append((k, imp, ana))
     _, imp, ana = next((p for p in per if p[0] == 1), per[0])
 
-    def med(rows: list[dict[str, float]]) -> float:
-        vals = [r["s"] for r in rows if math.isfinite(r["s"])]
+    def med(rows: list[dict[str, float]], key: str) -> float:
+        vals = [r[key] for r in rows if math.isfinite(r[key])]
         return float(np.median(vals)) if vals else math.nan
 
     return {"liggghts_s": imp["s"], "liggghts_cpu_s": imp["cpu_time"], "liggghts_max_rss_mb": imp["max_rss"],
             "analyse_s": ana["s"], "analyse_cpu_s": ana["cpu_time"], "analyse_max_rss_mb": ana["max_rss"],
-            "timing_repeats": imp["n"], "liggghts_s_seeds": med([p[1] for p in per]),
-            "analyse_s_seeds": med([p[2] for p in per]), "timed_seeds": int(sum(p[1]["n"] > 0 for p in per))}
+            "timing_repeats": imp["n"], "liggghts_s_seeds": med([p[1] for p in per], "s"),
+            "analyse_s_seeds": med([p[2] for p in per], "s"),
+            "liggghts_cpu_s_seeds": med([p[1] for p in per], "cpu_time"),
+            "analyse_cpu_s_seeds": med([p[2] for p in per], "cpu_time"),
+            "timed_seeds": int(sum(p[1]["n"] > 0 for p in per))}
 
 
 def dump_bytes(impact_dir: Path) -> int:
@@ -257,13 +285,16 @@ def build_table(manifest: Mapping[str, Any], root: Path = Path(".")) -> pd.DataF
                "within_tolerance_no_events": within(smooth, manifest["tolerance"]),
                **setting_costs(out, v), "dump_bytes": dump_bytes(run_dir / "impact")}
         row["total_s"] = row["liggghts_s"] + row["analyse_s"]
+        row["total_cpu_s"] = row["liggghts_cpu_s"] + row["analyse_cpu_s"]
         dep = manifest.get("deposits", {}).get(run_key(v["key"], 1))
         row["deposit"] = dep
         row["deposit_s"] = read_benchmark(out / "deposits" / dep / "benchmark.tsv")["s"] if dep else math.nan
         rows.append(row)
     table = pd.DataFrame(rows)
-    ref_total = table[table["is_reference"]].set_index("family")["total_s"]
-    table["speedup_vs_reference"] = table["family"].map(ref_total) / table["total_s"]
+    # the cost is CPU time (user + sys, LIGGGHTS + analyse): on a shared machine a job's wall time
+    # depends on the others' load and its priority; the wall times stay in the table
+    ref_total = table[table["is_reference"]].set_index("family")["total_cpu_s"]
+    table["speedup_vs_reference"] = table["family"].map(ref_total) / table["total_cpu_s"]
     return table
 
 
@@ -334,7 +365,8 @@ def verdict_table(ens: pd.DataFrame, table: pd.DataFrame) -> pd.DataFrame:
                      "failed": ",".join(failed), "undecided": ",".join(undecided),
                      "worst_ratio": float(g["ratio"].max(skipna=True)) if g["ratio"].notna().any() else math.nan,
                      "seeds": int(g["seeds"].iloc[0]), "total_s": float(c["total_s"]),
-                     "reference_total_s": float(c["total_s"] * c["speedup_vs_reference"]),
+                     "cpu_s": float(c["total_cpu_s"]),
+                     "reference_cpu_s": float(c["total_cpu_s"] * c["speedup_vs_reference"]),
                      "speedup_vs_reference": float(c["speedup_vs_reference"]),
                      **{k: c[k] for k in ("dt_fraction", "dump_every", "g_scale", "length_rm", "depth_rm")}})
     return pd.DataFrame(rows)
@@ -370,12 +402,12 @@ def ensemble_markdown(ens: pd.DataFrame) -> str:
 def verdict_markdown(verdicts: pd.DataFrame) -> str:
     """The compact verdict matrix: variant x metric, with costs."""
     sym = {INDISTINGUISHABLE: "yes", DIFFERENT: "**no**", UNDECIDED: "n/a", None: ""}
-    heads = ["family", "variant", *(METRIC_NAMES[m] for m in METRICS), "all", "wall [s]", "ref. wall [s]",
+    heads = ["family", "variant", *(METRIC_NAMES[m] for m in METRICS), "all", "CPU [s]", "ref. CPU [s]",
              "speed-up"]
     lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
     for r in verdicts.itertuples():
         cells = [r.family, r.variant, *(sym.get(getattr(r, f"verdict_{m}"), "") for m in METRICS),
-                 "yes" if r.indistinguishable else "**no**", f"{r.total_s:.1f}", f"{r.reference_total_s:.1f}",
+                 "yes" if r.indistinguishable else "**no**", f"{r.cpu_s:.1f}", f"{r.reference_cpu_s:.1f}",
                  f"{r.speedup_vs_reference:.2f}x"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -392,14 +424,14 @@ def indistinguishable_sentence(verdicts: pd.DataFrame, events: bool = True) -> s
 
     def numbers(r: Any) -> str:
         extra = f"; no verdict (fewer than 2 pairs) on {r.undecided.replace(',', ', ')}" if r.undecided else ""
-        return (f"{r.family} = {r.variant} ({_setting_text(r)}), {r.total_s:.1f} s of LIGGGHTS + post-processing "
-                f"against {r.reference_total_s:.1f} s for its family's finest: {r.speedup_vs_reference:.1f}x "
-                f"faster{extra}.")
+        return (f"{r.family} = {r.variant} ({_setting_text(r)}), {r.cpu_s:.1f} s of CPU time (LIGGGHTS + "
+                f"post-processing) against {r.reference_cpu_s:.1f} s for its family's finest: "
+                f"{r.speedup_vs_reference:.1f}x faster{extra}.")
 
     ok = verdicts[verdicts[col].astype(bool)]
     head = f"Over {n_seeds} paired seeds, "
     if len(ok):
-        r = next(ok.sort_values("total_s").itertuples())
+        r = next(ok.sort_values("cpu_s").itertuples())
         verb, whose = ("is", "its") if len(ok) == 1 else ("are", "their")
         return (f"{head}{len(ok)} of the {len(verdicts)} settings tested {verb} statistically indistinguishable "
                 f"from {whose} family's finest on {what}; the cheapest is {numbers(r)}")
@@ -407,7 +439,7 @@ def indistinguishable_sentence(verdicts: pd.DataFrame, events: bool = True) -> s
         return [m for m in failed.split(",") if m and (events or m not in EVENT_METRICS)]
 
     key = verdicts.assign(n_failed=verdicts["failed"].map(lambda f: len(counted(f))))
-    r = next(key.sort_values(["n_failed", "worst_ratio", "total_s"]).itertuples())
+    r = next(key.sort_values(["n_failed", "worst_ratio", "cpu_s"]).itertuples())
     return (f"{head}none of the {len(verdicts)} settings tested is statistically indistinguishable from its "
             f"family's finest on {what}; the closest, different on {', '.join(counted(r.failed))} only, is "
             f"{numbers(r)}")
@@ -459,24 +491,24 @@ def cheapest_sentence(table: pd.DataFrame, tolerance: float, events: bool = True
         ref = refs.loc[r.family]
         return (f"{r.family} = {r.variant} ({_setting_text(r)}): worst error "
                 f"{_pct(getattr(r, f'worst_error{sfx}'))} ({getattr(r, f'worst_metric{sfx}')}), "
-                f"{r.total_s:.1f} s of LIGGGHTS + post-processing against {ref.total_s:.1f} s for its "
-                f"reference ({r.family} = {ref.variant}), {r.speedup_vs_reference:.1f}x faster.")
+                f"{r.total_cpu_s:.1f} s of CPU time (LIGGGHTS + post-processing) against {ref.total_cpu_s:.1f} s "
+                f"for its reference ({r.family} = {ref.variant}), {r.speedup_vs_reference:.1f}x faster.")
 
     if len(ok):
-        r = next(ok.sort_values("total_s").itertuples())
+        r = next(ok.sort_values("total_cpu_s").itertuples())
         verb = "stays" if len(ok) == 1 else "stay"
         return (f"Of the {len(cands)} non-reference variants, {len(ok)} {verb} within {tol} of their "
                 f"family's reference on {what}; the cheapest is {numbers(r)}")
     valid = cands[cands[f"worst_error{sfx}"].notna()]
     if not len(valid):
         return f"No non-reference variant has a defined error: nothing to compare within {tol}."
-    r = next(valid.sort_values([f"worst_error{sfx}", "total_s"]).itertuples())
+    r = next(valid.sort_values([f"worst_error{sfx}", "total_cpu_s"]).itertuples())
     return (f"None of the {len(cands)} non-reference variants stays within {tol} of its family's "
             f"reference on {what}; the closest is {numbers(r)}")
 
 
 def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 110) -> Path:
-    """Error vs wall time (LIGGGHTS + analyse), one log-log panel per metric group."""
+    """Error vs CPU time (LIGGGHTS + analyse), one log-log panel per metric group."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -494,9 +526,9 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
             cols = [f"err_{m}" if m != "energy_excess" else m for m in metrics]
             err = g[cols].replace(np.inf, np.nan).abs().max(axis=1, skipna=True)
             ok = err.notna()
-            ax.scatter(g["total_s"][ok], np.maximum(err[ok], floor), marker=markers.get(family, "o"),
+            ax.scatter(g["total_cpu_s"][ok], np.maximum(err[ok], floor), marker=markers.get(family, "o"),
                        label=family)
-            for x, y, lab in zip(g["total_s"][ok], np.maximum(err[ok], floor), g["variant"][ok]):
+            for x, y, lab in zip(g["total_cpu_s"][ok], np.maximum(err[ok], floor), g["variant"][ok]):
                 ax.annotate(lab, (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
         ax.axhline(tolerance, color="grey", lw=0.8, ls="--")
         ax.set_xscale("log")
@@ -507,7 +539,7 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     for ax in axes[-1]:
-        ax.set_xlabel("wall time, LIGGGHTS + analyse [s]")
+        ax.set_xlabel("CPU time, LIGGGHTS + analyse [s]")
     for ax in axes[:, 0]:
         ax.set_ylabel("error vs reference")
     axes.flat[0].legend(fontsize=7)
@@ -522,7 +554,7 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
 
 
 def spread_figure(ens: pd.DataFrame, verdicts: pd.DataFrame, path: Path, dpi: int = 110) -> Path:
-    """(|mean d| + 95 % half-width) / s_ref vs wall time, one log-log panel per metric group: a
+    """(|mean d| + 95 % half-width) / s_ref vs CPU time, one log-log panel per metric group: a
     setting is indistinguishable on a group when its marker is at or below the line at 1."""
     import matplotlib
 
@@ -535,7 +567,7 @@ def spread_figure(ens: pd.DataFrame, verdicts: pd.DataFrame, path: Path, dpi: in
     floor = 1e-3
     fig, axes = plt.subplots(2, 3, figsize=(12, 7), sharex=True)
     markers = dict(zip(FAMILIES, "osD^"))
-    cost = verdicts.set_index(["family", "variant"])["total_s"] if not verdicts.empty else pd.Series(dtype=float)
+    cost = verdicts.set_index(["family", "variant"])["cpu_s"] if not verdicts.empty else pd.Series(dtype=float)
     for ax, (title, metrics) in zip(axes.flat, METRIC_GROUPS.items()):
         part = ens[ens["metric"].isin(metrics)] if not ens.empty else ens
         for family, g in (part.groupby("family", sort=False) if not part.empty else []):
@@ -555,7 +587,7 @@ def spread_figure(ens: pd.DataFrame, verdicts: pd.DataFrame, path: Path, dpi: in
         ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
     for ax in axes[-1]:
-        ax.set_xlabel("wall time, LIGGGHTS + analyse [s] (seed 1)")
+        ax.set_xlabel("CPU time, LIGGGHTS + analyse [s] (seed 1)")
     for ax in axes[:, 0]:
         ax.set_ylabel("(|mean d| + 95 % half-width) / s_ref")
     if axes.flat[0].get_legend_handles_labels()[0]:
@@ -747,7 +779,7 @@ within {100 * manifest['tolerance']:g} % on every metric.
 {cheapest_sentence(table, manifest['tolerance'], events=False)}
 
 {markdown_table(table)}
-![error vs wall time, seed 1]({png_name})
+![error vs CPU time, seed 1]({png_name})
 
 Reading the tables:
 
@@ -766,13 +798,15 @@ Reading the tables:
 * {stop_note}
 * `energy excess` is the largest (e_total - e_input) / e_input of the variant (0 at release, so
   0 means no surplus ever); in the deterministic table it is absolute, not relative to the reference.
-* Costs (both tables): seed 1's LIGGGHTS and `postproc analyse` wall times, medians over {repeats}
-  repetitions (the other seeds ran once, partly while the machine was shared with another study; their
-  medians are the `*_s_seeds` columns of accuracy.csv); CPU is their sum, RSS the larger peak; "dumps" is
-  what seed 1's run wrote (particles, contacts, projectile). speed-up = reference wall
-  time / variant wall time (LIGGGHTS + analyse), on a shared 2-core machine (noisy; each timed job had both
-  cores). The deposits are not counted in the rows (one per G and seed, shared by the other families;
-  one rank each, two at a time; median over seeds): {deposits}.
+* Costs (both tables) are seed 1's. The speed-up is the ratio of CPU times, reference / variant, of
+  LIGGGHTS + `postproc analyse` (user + sys of each job with its children, bash's `time`, medians over
+  {repeats} repetition(s)): the study ran on a 2-core machine shared with other studies, at a lower
+  priority than theirs, so a job's wall time measured mostly the others' load (the "LIGGGHTS [s]" and
+  "analyse [s]" wall times are in the table, and the other seeds' medians in the `*_seeds` columns of
+  accuracy.csv); a 1-rank run's CPU time is what it would take on a free core. A live run's CPU time
+  includes its analysis workers. RSS is the larger peak; "dumps" is what seed 1's run wrote (particles,
+  contacts, projectile). The deposits are not counted in the rows (one per G and seed, shared by the
+  other families; one rank each, two at a time; median wall time over seeds): {deposits}.
 """
 
 
