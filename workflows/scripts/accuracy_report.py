@@ -333,14 +333,16 @@ def build_ensemble_table(manifest: Mapping[str, Any], root: Path = Path(".")) ->
     rows = []
     for v in ensemble_variants(manifest):
         ref = next(r for r in manifest["variants"] if r["family"] == v["family"] and r["is_reference"])
-        seeds = [k for k in v["seeds"] if k in ref["seeds"]]
+        planned = [k for k in v["seeds"] if k in ref["seeds"]]
+        # a seed whose tables are missing (a study still running) is left out, and counted
+        seeds = [k for k in planned if numbers(run_key(v["key"], k)) and numbers(run_key(ref["key"], k))]
         results = metric_verdicts([numbers(run_key(v["key"], k)) for k in seeds],
                                   [numbers(run_key(ref["key"], k)) for k in seeds],
                                   manifest["min_crown_grains"], manifest["min_count"])
         for metric, res in results.items():
             rows.append({"family": v["family"], "variant": value_label(v["family"], v["value"]),
                          "reference": value_label(ref["family"], ref["value"]), "metric": metric,
-                         "seeds": len(seeds), **{k: res.get(k) for k in (
+                         "seeds": len(seeds), "seeds_planned": len(planned), **{k: res.get(k) for k in (
                              "crown", "n", "n_ref", "ref_mean", "ref_std", "mean_diff", "ci_low", "ci_high",
                              "half", "margin", "ratio", "p_value", "verdict")}})
     return pd.DataFrame(rows)
@@ -420,7 +422,8 @@ def indistinguishable_sentence(verdicts: pd.DataFrame, events: bool = True) -> s
         return "No family was run on more than one seed: no verdict against the spread."
     col = "indistinguishable" if events else "indistinguishable_no_events"
     what = "every metric" if events else "every metric but the event counts and the openings stop time"
-    n_seeds = int(verdicts["seeds"].min())
+    lo, hi = int(verdicts["seeds"].min()), int(verdicts["seeds"].max())
+    n_seeds = f"{lo}" if lo == hi else f"{lo} to {hi}"
 
     def numbers(r: Any) -> str:
         extra = f"; no verdict (fewer than 2 pairs) on {r.undecided.replace(',', ', ')}" if r.undecided else ""
@@ -602,6 +605,17 @@ def spread_figure(ens: pd.DataFrame, verdicts: pd.DataFrame, path: Path, dpi: in
     return Path(path)
 
 
+def _seed_count(verdicts: pd.DataFrame, manifest: Mapping[str, Any]) -> str:
+    """The seeds the verdicts rest on: the planned number, or 'k to N of the planned P'."""
+    planned = int(manifest.get("realisations", 1))
+    if verdicts.empty:
+        return f"{planned}"
+    lo, hi = int(verdicts["seeds"].min()), int(verdicts["seeds"].max())
+    if lo == hi == planned:
+        return f"{planned}"
+    return f"{lo}{'' if lo == hi else f' to {hi}'} (of the {planned} planned)"
+
+
 def summary_text(table: pd.DataFrame, ens: pd.DataFrame, manifest: Mapping[str, Any], png_name: str) -> str:
     """docs/accuracy_summary.md, quoted by the README: the verdicts against the spread in brief."""
     verdicts = verdict_table(ens, table)
@@ -609,7 +623,7 @@ def summary_text(table: pd.DataFrame, ens: pd.DataFrame, manifest: Mapping[str, 
      --docs docs` (workflows/rules/accuracy.smk); do not edit by hand -->
 
 Scene `{manifest['scene']}`, t_end = {manifest['t_end']:g} s; each family's members against its finest member
-(smallest dt, real G, largest sample) on the same {int(manifest.get('realisations', 1))} sample seeds. A setting
+(smallest dt, real G, largest sample) on the same {_seed_count(verdicts, manifest)} sample seeds. A setting
 is *indistinguishable* on a metric when the 95 % confidence interval of its mean paired difference from the
 finest lies within +- one seed-to-seed standard deviation of the finest's ensemble (an equivalence test whose
 margin is the natural variability; conservative with few seeds).
@@ -696,7 +710,6 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
     verdicts = verdict_table(ens, table)
     deposits = ", ".join(f"G x{g:g} {t:.0f} s" for g, t in sorted((dep_costs or {}).items()))
     stop = facts.get("stop_fraction_min", math.nan)
-    n_seeds = int(manifest.get("realisations", 1))
     repeats = int(manifest.get("timing_repeats", 1))
     live_family = any(v.get("live") for v in manifest["variants"] if v["family"] == "dump_every")
     ens_families = sorted({v["family"] for v in ensemble_variants(manifest)}, key=FAMILIES.index)
@@ -732,9 +745,10 @@ def docs_text(table: pd.DataFrame, manifest: Mapping[str, Any], png_name: str,
     else:
         spread = f"""## Verdicts against the seed-to-seed spread
 
-The {', '.join(ens_families)} families ran on {n_seeds} sample seeds each (seed k = the scene's seed + k - 1,
-a deposit per G and seed; the size family trims seed k's full-size deposit). A softer G is another
-packing: the G family's members share the reference's seed (the same grains poured), not its deposit.
+The {', '.join(ens_families)} families ran on {_seed_count(verdicts, manifest)} sample seeds each
+(seed k = the scene's seed + k - 1, a deposit per G and seed; the size family trims seed k's full-size
+deposit). A softer G is another packing: the G family's members share the reference's seed (the same
+grains poured), not its deposit.
 {LIVE_NOTE if live_family else ""}
 
 {TEST_TEXT}
