@@ -29,5 +29,13 @@ accuracy:
   min_crown_grains: 20   # crowns with fewer grains are left out of the per-crown errors
   min_count: 100         # event counts: only crowns whose reference count is >= 100
   tolerance: 0.02
-  timing_repeats: 3      # each impact and analyse job runs 3 times; costs are medians
+  timing_repeats: 1      # seed 1 timed once: the costs are CPU times (user + sys), stable on a shared machine
+  # every member on 5 sample seeds (seed k = the scene's seed + k - 1, a deposit per G and seed),
+  # paired with its reference on the same seed; verdicts: equivalence within the reference's
+  # seed-to-seed spread (workflows/scripts/accuracy_stats.py). 5 seeds: a seed costs ~2 min of
+  # deposits and ~2.5 min of impacts on 2 quiet cores (up to 8x that on a shared machine); with
+  # 5 pairs the 95 % half-width is 1.24 std(d) (1.05 with 6, 0.84 with 8): the test is
+  # conservative. The live dump family runs on seed 1 only (deterministic: its members are one
+  # trajectory)
+  realisations: 5
   docs: true
