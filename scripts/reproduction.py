@@ -293,33 +293,14 @@ def _verdict(fn: Callable[[Tables], tuple[str, bool | None]], T: Tables) -> tupl
 #: the realisations where it is measurable; in between it is "depends on the realisation"
 ENSEMBLE_HOLDS = 0.8
 ENSEMBLE_FAILS = 0.2
-#: the ensemble numbers quoted above the statements: (summary name, text, unit, scale)
-ENSEMBLE_NUMBERS = [
-    ("front_onset.speed", "KE front speed from onsets", "m/s", 1.0),
-    ("front_peak.speed", "KE front speed from peaks", "m/s", 1.0),
-    ("projectile.outcome.restitution_normal", "normal restitution (rebounds only)", "-", 1.0),
-    ("projectile.outcome.exit_angle_deg", "projectile's exit angle from the vertical", "deg", 1.0),
-    ("projectile.penetration", "projectile penetration", "mm", 1e3),
-    ("openings.real", "real openings (gap > tolerance), whole sample", "-", 1.0),
-    ("openings.chatter_share", "share of raw openings that are chatter", "-", 1.0),
-]
-
-
 def _ensemble_numbers(ensemble_dir: Path) -> list[str]:
+    """The ensemble's headline numbers (the table of scripts/ensemble_docs.py) and outcomes."""
+    from ensemble_docs import headline_table  # scripts/ is this script's folder
+
     summary = json.loads((ensemble_dir / "summary.json").read_text())
-    n = summary["n_realisations"]
-    lines = [f"Numbers over the {n} realisations (`{ensemble_dir}/summary.json`): mean +- half-width of the 95 % "
-             "confidence interval of the mean (Student t), the 5-95 % range of the realisations, and n (the "
-             "realisations where the number is defined).", "",
-             "| quantity | mean +- 95 % CI | 5-95 % of realisations | n |", "|---|---|---|---|"]
-    for name, text, unit, scale in ENSEMBLE_NUMBERS:
-        s = summary["numbers"].get(name) or {}
-        if not s.get("n"):
-            lines.append(f"| {text} | n/a | n/a | 0 |")
-            continue
-        ci = "" if s.get("ci95") is None else f" +- {scale * s['ci95']:.3g}"
-        band = "n/a" if s.get("q05") is None else f"{scale * s['q05']:.3g} .. {scale * s['q95']:.3g}"
-        lines.append(f"| {text} [{unit}] | {scale * s['mean']:.4g}{ci} | {band} | {s['n']} |")
+    lines = [f"Numbers over the {summary['n_realisations']} realisations (`{ensemble_dir}/summary.json`): mean "
+             "+- half-width of the 95 % confidence interval of the mean (Student t), the realisations' spread, "
+             "and n (the realisations where the number is defined).", "", *headline_table(summary)]
     counts = summary.get("counts", {}).get("projectile.outcome.class", {})
     if counts:
         lines += ["", "Projectile outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())) + "."]
