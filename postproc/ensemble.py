@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -313,7 +314,9 @@ def series_stats(paths: list[Path], by_crown: bool) -> pd.DataFrame:
 def _column_stats(union: pd.DataFrame, name: str, matrix: np.ndarray) -> pd.DataFrame:
     """Rows ``union`` x one quantity: n, mean, std, quantiles over the realisations (axis 0)."""
     n = np.isfinite(matrix).sum(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"), _quiet():
+    # a row no realisation has is NaN by design: silence numpy's all-NaN-slice warnings
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         mean = np.nanmean(matrix, axis=0)
         std = np.where(n > 1, np.nanstd(matrix, axis=0, ddof=1), np.nan)
         qs = {k: np.nanquantile(matrix, q, axis=0) for k, q in QUANTILES.items()}
@@ -324,19 +327,6 @@ def _column_stats(union: pd.DataFrame, name: str, matrix: np.ndarray) -> pd.Data
     for k, v in qs.items():
         out[k] = v
     return out
-
-
-class _quiet:
-    """Silence numpy's all-NaN-slice warnings (a row no realisation has is NaN, by design)."""
-
-    def __enter__(self):
-        import warnings
-        self._w = warnings.catch_warnings()
-        self._w.__enter__()
-        warnings.simplefilter("ignore", RuntimeWarning)
-
-    def __exit__(self, *exc):
-        return self._w.__exit__(*exc)
 
 
 # --------------------------------------------------------------------------- the command

@@ -534,13 +534,7 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
             for x, y, lab in zip(g["total_cpu_s"][ok], np.maximum(err[ok], floor), g["variant"][ok]):
                 ax.annotate(lab, (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
         ax.axhline(tolerance, color="grey", lw=0.8, ls="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_title(title, fontsize=9)
-        ax.grid(True, which="major", lw=0.3)
-        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        _log_cost_axes(ax, title)
     for ax in axes[-1]:
         ax.set_xlabel("CPU time, LIGGGHTS + analyse [s]")
     for ax in axes[:, 0]:
@@ -554,6 +548,19 @@ def pareto_figure(table: pd.DataFrame, path: Path, tolerance: float, dpi: int = 
     finally:
         plt.close(fig)
     return Path(path)
+
+
+def _log_cost_axes(ax, title: str) -> None:
+    """Log-log axes of an error-against-cost panel, the cost axis labelled 1, 2, 5 per decade."""
+    import matplotlib.ticker
+
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, which="major", lw=0.3)
+    ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
+    ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
 
 
 def spread_figure(ens: pd.DataFrame, verdicts: pd.DataFrame, path: Path, dpi: int = 110) -> Path:
@@ -582,13 +589,7 @@ def spread_figure(ens: pd.DataFrame, verdicts: pd.DataFrame, path: Path, dpi: in
             for x, y, lab in zip(xs, ys, worst_ratio.index):
                 ax.annotate(lab, (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
         ax.axhline(1.0, color="grey", lw=0.8, ls="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_title(title.replace(" (absolute)", ""), fontsize=9)
-        ax.grid(True, which="major", lw=0.3)
-        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
-        ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda x, _: f"{x:g}"))
-        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        _log_cost_axes(ax, title.replace(" (absolute)", ""))
     for ax in axes[-1]:
         ax.set_xlabel("CPU time, LIGGGHTS + analyse [s] (seed 1)")
     for ax in axes[:, 0]:
